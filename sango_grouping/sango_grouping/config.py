@@ -1,0 +1,79 @@
+"""Configuration of people grouping, and the package's user-facing error type."""
+
+import math
+import numbers
+from dataclasses import dataclass
+
+BACKENDS = ("fast", "sklearn")
+"""DBSCAN implementations a `GroupingConfig` may name."""
+
+
+class GroupingError(ValueError):
+    """Invalid grouping configuration or input; a `ValueError`, so callers may catch either."""
+
+
+@dataclass(frozen=True)
+class GroupingConfig:
+    """How people near the agent are grouped with DBSCAN and how long groups are remembered."""
+
+    vicinity_m: float = 7.0
+    """Only people within this distance of the agent are grouped (the paper uses 6-8 m)."""
+
+    eps_m: float = 1.5
+    """DBSCAN neighbourhood radius; conversational distance is about 1-1.5 m."""
+
+    min_samples: int = 3
+    """A group core needs this many people within `eps_m`, the person itself included."""
+
+    use_velocity: bool = False
+    """Cluster on (x, y, w*vx, w*vy) with w = `velocity_weight_s`, so people walking together
+    group and people crossing each other do not."""
+
+    velocity_weight_s: float = 1.0
+    """Seconds that turn a velocity difference into a distance when `use_velocity` is set:
+    1 m/s of velocity difference counts like `velocity_weight_s` metres of separation."""
+
+    forget_after_s: float = 2.0
+    """A group not seen for longer than this (sim time) is removed from memory."""
+
+    match_distance_m: float = 1.5
+    """Largest centroid distance for matching a cluster to a previous group when they share
+    no member."""
+
+    backend: str = "fast"
+    """DBSCAN implementation: "fast" (numpy/scipy) or "sklearn" (the reference)."""
+
+    def __post_init__(self) -> None:
+        _require_positive("vicinity_m", self.vicinity_m)
+        _require_positive("eps_m", self.eps_m)
+        if isinstance(self.min_samples, bool) or not isinstance(
+            self.min_samples, numbers.Integral
+        ):
+            raise GroupingError(f"min_samples must be an int, got {self.min_samples!r}")
+        if self.min_samples < 1:
+            raise GroupingError(f"min_samples must be >= 1, got {self.min_samples}")
+        if not isinstance(self.use_velocity, bool):
+            raise GroupingError(f"use_velocity must be a bool, got {self.use_velocity!r}")
+        _require_non_negative("velocity_weight_s", self.velocity_weight_s)
+        _require_non_negative("forget_after_s", self.forget_after_s)
+        _require_non_negative("match_distance_m", self.match_distance_m)
+        if self.backend not in BACKENDS:
+            raise GroupingError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+
+
+def _require_positive(name: str, value: float) -> None:
+    if not _is_finite_number(value) or value <= 0:
+        raise GroupingError(f"{name} must be > 0, got {value!r}")
+
+
+def _require_non_negative(name: str, value: float) -> None:
+    if not _is_finite_number(value) or value < 0:
+        raise GroupingError(f"{name} must be >= 0, got {value!r}")
+
+
+def _is_finite_number(value: object) -> bool:
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )

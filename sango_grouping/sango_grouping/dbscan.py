@@ -1,0 +1,156 @@
+"""DBSCAN on people positions: a fast numpy/scipy path and the scikit-learn reference.
+
+Both return ``(labels, core_mask)``: int64 labels with -1 for noise, and a bool mask of core
+samples. The fast path follows scikit-learn's definition exactly (the point itself counts
+towards ``min_samples``, neighbours are at distance ``<= eps``) and numbers clusters the way
+scikit-learn does, in order of their lowest-index core point, giving a border point the
+lowest-numbered cluster that reaches it. Only the cluster of a border point reachable from two
+clusters is not part of the contract.
+"""
+
+import math
+import numbers
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from sango_grouping.config import GroupingError
+
+DENSE_MAX_N = 64
+"""Up to this many points the fast path uses a dense distance matrix, above it a k-d tree
+(memory linear in the number of points and neighbour pairs)."""
+
+Labels = NDArray[np.int64]
+CoreMask = NDArray[np.bool_]
+_Pairs = tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp]]
+"""Neighbour pairs as (src, dst), listed in both directions, and each point's neighbour count
+(itself included)."""
+
+
+def dbscan(points: ArrayLike, eps: float, min_samples: int) -> tuple[Labels, CoreMask]:
+    """Cluster (n, d) `points` with DBSCAN; the same partition as scikit-learn's, much faster.
+
+    Raises `GroupingError` (a `ValueError`) naming the parameter for eps <= 0, min_samples < 1,
+    or `points` that are not a finite (n, d) array. An empty input gives empty outputs.
+    """
+    pts = _check_inputs(points, eps, min_samples)
+    n = pts.shape[0]
+    if n == 0:
+        return np.empty(0, np.int64), np.empty(0, np.bool_)
+    # Neighbour pairs in both directions; self pairs may be included (they change nothing).
+    if n <= DENSE_MAX_N:
+        src, dst, n_neighbours = _dense_neighbour_pairs(pts, float(eps))
+    else:
+        src, dst, n_neighbours = _tree_neighbour_pairs(pts, float(eps))
+    core = n_neighbours >= min_samples
+    return _label_clusters(n, src, dst, core), core
+
+
+def dbscan_sklearn(points: ArrayLike, eps: float, min_samples: int) -> tuple[Labels, CoreMask]:
+    """The reference: `sklearn.cluster.DBSCAN` with the same signature and checks as `dbscan`."""
+    pts = _check_inputs(points, eps, min_samples)
+    n = pts.shape[0]
+    labels = np.full(n, -1, np.int64)
+    core = np.zeros(n, np.bool_)
+    if n == 0:
+        return labels, core
+    # Imported here: scikit-learn takes about a second to import and only the reference needs it.
+    from sklearn.cluster import DBSCAN
+
+    model = DBSCAN(eps=float(eps), min_samples=int(min_samples)).fit(pts)
+    labels[:] = model.labels_
+    core[model.core_sample_indices_] = True
+    return labels, core
+
+
+def _check_inputs(points: ArrayLike, eps: float, min_samples: int) -> NDArray[np.float64]:
+    if isinstance(min_samples, bool) or not isinstance(min_samples, numbers.Integral):
+        raise GroupingError(f"min_samples must be an integer, got {min_samples!r}")
+    if min_samples < 1:
+        raise GroupingError(f"min_samples must be >= 1, got {min_samples}")
+    if isinstance(eps, bool) or not isinstance(eps, numbers.Real):
+        raise GroupingError(f"eps must be a number, got {eps!r}")
+    if not (math.isfinite(float(eps)) and eps > 0):
+        raise GroupingError(f"eps must be finite and > 0, got {eps!r}")
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise GroupingError(f"points must be an (n, d) array of numbers: {exc}") from exc
+    if pts.ndim == 1 and pts.size == 0:
+        pts = pts.reshape(0, 2)
+    if pts.ndim != 2 or pts.shape[1] < 1:
+        raise GroupingError(f"points must have shape (n, d) with d >= 1, got {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise GroupingError("points must be finite; drop NaN/inf rows before clustering")
+    return pts
+
+
+def _dense_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:
+    # Squared distances summed dimension by dimension, compared with eps**2: the same arithmetic
+    # as scikit-learn's k-d tree, so points exactly eps apart are neighbours in both.
+    d2: NDArray[np.float64] | None = None
+    for col in pts.T:
+        diff = np.subtract.outer(col, col)
+        diff *= diff
+        if d2 is None:
+            d2 = diff
+        else:
+            d2 += diff
+    src, dst = np.nonzero(d2 <= eps * eps)
+    # The diagonal is in: each point counts itself, as in sklearn.
+    return src, dst, np.bincount(src, minlength=pts.shape[0])
+
+
+def _tree_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:
+    n = pts.shape[0]
+    pairs = cKDTree(pts, balanced_tree=False, compact_nodes=False).query_pairs(
+        eps, output_type="ndarray"
+    )
+    src = pairs.ravel()
+    dst = pairs[:, ::-1].ravel()
+    return src, dst, np.bincount(src, minlength=n) + 1
+
+
+def _label_clusters(
+    n: int, src: NDArray[np.intp], dst: NDArray[np.intp], core: CoreMask
+) -> Labels:
+    core_src = core[src]
+    core_dst = core[dst]
+    root = _min_index_components(n, src[core_src & core_dst], dst[core_src & core_dst])
+    # owner: the root (lowest index) of the cluster a point joins, n for noise. A border point
+    # joins the cluster with the lowest root among its core neighbours, as sklearn's in-order
+    # expansion does.
+    owner = np.where(core, root, n)
+    to_core = core_dst & ~core_src
+    np.minimum.at(owner, src[to_core], root[dst[to_core]])
+    # Numbering roots in index order numbers clusters the way sklearn does.
+    is_root = np.zeros(n + 1, np.int64)
+    is_root[owner] = 1
+    is_root[n] = 0
+    number = np.cumsum(is_root) - 1
+    number[n] = -1
+    return number[owner]
+
+
+def _min_index_components(
+    n: int, src: NDArray[np.intp], dst: NDArray[np.intp]
+) -> NDArray[np.intp]:
+    """Label each node with the lowest node index of its connected component.
+
+    Edges must be listed in both directions. Each round hooks the parent of every edge's
+    source onto the other end's parent if that is lower, then jumps pointers twice. Parents
+    stay in the node's component and only decrease, and a round that changes nothing leaves
+    every edge with equal parents, so the loop ends with each component pointing at its lowest
+    index; it takes a handful of rounds on crowd graphs. (scipy's csgraph costs ~150 us a call
+    in validation alone, more than the whole small-n DBSCAN.)
+    """
+    parent = np.arange(n)
+    while True:
+        parent_src = parent[src]
+        parent_dst = parent[dst]
+        lower = parent_dst < parent_src
+        if not lower.any():
+            return parent
+        np.minimum.at(parent, parent_src[lower], parent_dst[lower])
+        parent = parent[parent][parent]

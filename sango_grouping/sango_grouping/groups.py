@@ -1,0 +1,202 @@
+"""Groups of people: the `Group` record, its geometry from DBSCAN labels, and group space."""
+
+import math
+import numbers
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from sango_grouping.config import GroupingError
+
+ON_EDGE_TOLERANCE_M = 1e-9
+"""Slack for `point_in_group_space`, so a point on the hull boundary counts as inside despite
+rounding."""
+
+
+@dataclass(frozen=True)
+class Group:
+    """A group of people found by DBSCAN; `GroupTracker` keeps its `id` stable over steps."""
+
+    id: int
+    """Stable across steps while the tracker matches the group."""
+
+    members: tuple[int, ...]
+    """Indices of the people, i.e. rows of the positions passed to `GroupTracker.update`
+    (stable person ids), ascending."""
+
+    core: tuple[int, ...]
+    """Members that are DBSCAN core samples, ascending."""
+
+    boundary: tuple[int, ...]
+    """Members that are not core samples (DBSCAN border points), ascending."""
+
+    centroid: tuple[float, float]
+    """Mean member position (m)."""
+
+    radius_m: float
+    """Largest distance from a member to the centroid; 0 for coincident points."""
+
+    hull: NDArray[np.float64] = field(compare=False)
+    """(k, 2) convex hull of the member positions, vertices counter-clockwise; for one or two
+    distinct positions, or collinear ones, the distinct positions in order along the line.
+    Stored as a read-only copy and left out of ==, which the other fields decide."""
+
+    last_seen_s: float
+    """Sim time (s) of the last step the group was clustered."""
+
+    visible: bool
+    """False when the group is remembered but was not clustered in the latest step."""
+
+    def __post_init__(self) -> None:
+        hull = np.array(self.hull, dtype=np.float64)
+        if hull.size == 0:
+            hull = hull.reshape(0, 2)
+        if hull.ndim != 2 or hull.shape[1] != 2:
+            raise GroupingError(f"hull must have shape (k, 2), got {hull.shape}")
+        hull.setflags(write=False)
+        object.__setattr__(self, "hull", hull)
+
+
+def convex_hull(xy: ArrayLike) -> NDArray[np.float64]:
+    """Convex hull of (n, 2) points, counter-clockwise, without collinear vertices.
+
+    Duplicates are merged. With fewer than three distinct points, or when all are collinear,
+    the distinct points are returned sorted (so in order along their line).
+    """
+    pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if pts.shape[0] == 0:
+        return np.empty((0, 2))
+    distinct = np.unique(pts, axis=0)  # sorted by x, then y
+    if distinct.shape[0] <= 2:
+        return distinct
+    # Andrew's monotone chain over the sorted points: lower half left to right, upper half
+    # right to left, dropping every point that does not make a strict left turn.
+    as_tuples = [(float(x), float(y)) for x, y in distinct]
+    lower = _left_turn_chain(as_tuples)
+    upper = _left_turn_chain(as_tuples[::-1])
+    ring = lower[:-1] + upper[:-1]
+    if len(ring) < 3:
+        return distinct
+    return np.array(ring)
+
+
+def _left_turn_chain(points: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    chain: list[tuple[float, float]] = []
+    for p in points:
+        while len(chain) >= 2 and _cross(chain[-2], chain[-1], p) <= 0:
+            chain.pop()
+        chain.append(p)
+    return chain
+
+
+def _cross(o: tuple[float, float], a: tuple[float, float], b: tuple[float, float]) -> float:
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def groups_from_labels(
+    positions_xy: ArrayLike,
+    labels: ArrayLike,
+    core_mask: ArrayLike,
+    person_ids: ArrayLike,
+    t_s: float,
+) -> list[Group]:
+    """Build one visible `Group` per DBSCAN cluster, with the cluster label as provisional id.
+
+    `positions_xy` (n, 2), `labels` and `core_mask` (n,) describe the clustered people and
+    `person_ids` (n,) their ids (row indices in the tracker's input), which become members.
+    """
+    xy = np.asarray(positions_xy, dtype=np.float64).reshape(-1, 2)
+    lab = np.asarray(labels, dtype=np.int64)
+    core = np.asarray(core_mask, dtype=np.bool_)
+    ids = np.asarray(person_ids, dtype=np.int64)
+    if not (xy.shape[0] == lab.shape[0] == core.shape[0] == ids.shape[0]):
+        raise GroupingError(
+            "positions_xy, labels, core_mask and person_ids must have the same length, got "
+            f"{xy.shape[0]}, {lab.shape[0]}, {core.shape[0]}, {ids.shape[0]}"
+        )
+    clustered = np.flatnonzero(lab >= 0)
+    if clustered.size == 0:
+        return []
+    # Rows of each cluster, in ascending person id within a cluster.
+    rows = clustered[np.lexsort((ids[clustered], lab[clustered]))]
+    starts = np.flatnonzero(np.diff(lab[rows], prepend=-1))
+    groups = []
+    for block in np.split(rows, starts[1:]):
+        groups.append(_group_of(int(lab[block[0]]), xy[block], ids[block], core[block], t_s))
+    return groups
+
+
+def _group_of(
+    label: int,
+    xy: NDArray[np.float64],
+    ids: NDArray[np.int64],
+    core: NDArray[np.bool_],
+    t_s: float,
+) -> Group:
+    hull = convex_hull(xy)
+    if hull.shape[0] == 1:
+        # Coincident members: avoid the rounding of a mean of equal numbers.
+        centre = hull[0]
+        radius = 0.0
+    else:
+        centre = xy.mean(axis=0)
+        radius = float(np.hypot(*(xy - centre).T).max())
+    return Group(
+        id=label,
+        members=tuple(int(i) for i in ids),
+        core=tuple(int(i) for i in ids[core]),
+        boundary=tuple(int(i) for i in ids[~core]),
+        centroid=(float(centre[0]), float(centre[1])),
+        radius_m=radius,
+        hull=hull,
+        last_seen_s=float(t_s),
+        visible=True,
+    )
+
+
+def point_in_group_space(xy: ArrayLike, group: Group, margin_m: float = 0.0) -> bool:
+    """Whether `xy` lies inside the group's hull grown by `margin_m` (m).
+
+    True inside the hull or within `margin_m` of its boundary; a degenerate hull (one point,
+    a segment, collinear points) has no inside, only the distance to it.
+    """
+    p = np.asarray(xy, dtype=np.float64)
+    if p.shape != (2,) or not np.isfinite(p).all():
+        raise GroupingError(f"xy must be a finite (2,) point, got {xy!r}")
+    if (
+        isinstance(margin_m, bool)
+        or not isinstance(margin_m, numbers.Real)
+        or not math.isfinite(margin_m)
+        or margin_m < 0
+    ):
+        raise GroupingError(f"margin_m must be >= 0, got {margin_m!r}")
+    return distance_to_hull(p, group.hull) <= margin_m + ON_EDGE_TOLERANCE_M
+
+
+def distance_to_hull(xy: ArrayLike, hull: ArrayLike) -> float:
+    """Distance (m) from `xy` to a convex polygon, 0 inside; for a degenerate hull (point,
+    segment, collinear points) the distance to those points' span. Infinite for no vertices."""
+    p = np.asarray(xy, dtype=np.float64)
+    verts = np.asarray(hull, dtype=np.float64).reshape(-1, 2)
+    if verts.shape[0] == 0:
+        return math.inf
+    if verts.shape[0] == 1:
+        return float(np.hypot(*(p - verts[0])))
+    start = verts
+    edge = np.roll(verts, -1, axis=0) - verts
+    to_p = p - start
+    cross = edge[:, 0] * to_p[:, 1] - edge[:, 1] * to_p[:, 0]
+    if _doubled_area(verts) != 0.0 and ((cross >= 0).all() or (cross <= 0).all()):
+        return 0.0
+    length2 = (edge * edge).sum(axis=1)
+    along = np.divide(
+        (to_p * edge).sum(axis=1), length2, out=np.zeros_like(length2), where=length2 > 0
+    )
+    nearest = start + np.clip(along, 0.0, 1.0)[:, None] * edge
+    return float(np.hypot(*(p - nearest).T).min())
+
+
+def _doubled_area(verts: NDArray[np.float64]) -> float:
+    x, y = verts[:, 0], verts[:, 1]
+    return float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())

@@ -1,0 +1,1 @@
+"""Topic names, QoS, frames and message <-> core conversions for SANGO."""

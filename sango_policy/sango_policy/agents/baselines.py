@@ -1,0 +1,103 @@
+"""Non-learning baselines: random, greedy (straight to the goal) and A* (replanning)."""
+
+from __future__ import annotations
+
+import numpy as np
+from sango_sim.actions import KING_MOVES, STAY
+from sango_sim.planning.plan_grid import PlanGrid
+from sango_sim.simulator import Simulator
+from sango_sim.worlds.grid import FREE
+
+
+def _safe(sim: Simulator, action: int, margin_m: float) -> bool:
+    """True when the move is not blocked and lands clear of every person's current disc."""
+    res = sim.grid.resolution_m
+    step = sim.config.agent.step_cells
+    d = KING_MOVES[action]
+    for k in range(1, step + 1):
+        if int(sim.grid.kind_at(sim.agent_xy + d * k * res)[0]) != FREE:
+            return False
+    p = sim.agent_xy + d * step * res
+    gap = np.hypot(*(sim.crowd.pos - p).T) - sim.config.agent.radius_m - sim.crowd.radius_m
+    return bool(len(gap) == 0 or gap.min() > margin_m)
+
+
+def _ranked_moves(sim: Simulator, target: np.ndarray) -> list[int]:
+    v = target - sim.agent_xy
+    dirs = KING_MOVES[:8].astype(float)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    nv = np.linalg.norm(v)
+    score = dirs @ (v / nv) if nv > 0 else np.zeros(8)
+    return [int(a) for a in np.argsort(-score)]
+
+
+class RandomAgent:
+    """Uniform random king moves from a seeded generator."""
+
+    name = "random"
+
+    def __init__(self, seed: int | None = None) -> None:
+        self.rng = np.random.default_rng(seed)
+
+    def reset(self, sim: Simulator) -> None:
+        pass
+
+    def act(self, sim: Simulator, groups: object = None) -> int:
+        return int(self.rng.integers(9))
+
+
+class GreedyAgent:
+    """Straight at the goal; takes the best-aligned safe move, stops when none is safe."""
+
+    name = "greedy"
+
+    def __init__(self, margin_m: float = 0.1) -> None:
+        self.margin_m = margin_m
+
+    def reset(self, sim: Simulator) -> None:
+        pass
+
+    def act(self, sim: Simulator, groups: object = None) -> int:
+        v = sim.goal_xy - sim.agent_xy
+        for a in _ranked_moves(sim, sim.goal_xy)[:3]:
+            if np.dot(KING_MOVES[a], v) > 0 and _safe(sim, a, self.margin_m):
+                return a
+        return STAY
+
+
+class AstarAgent:
+    """Replans every step on the planning grid with the cells around people blocked."""
+
+    name = "astar"
+
+    def __init__(self, margin_m: float = 0.1) -> None:
+        self.margin_m = margin_m
+        self.plan: PlanGrid | None = None
+
+    def reset(self, sim: Simulator) -> None:
+        cell = max(sim.grid.resolution_m, sim.config.agent.step_cells * sim.grid.resolution_m)
+        self.plan = PlanGrid(sim.grid, cell, sim.config.agent.clearance_m)
+
+    def act(self, sim: Simulator, groups: object = None) -> int:
+        if self.plan is None:
+            self.reset(sim)
+        plan = self.plan
+        assert plan is not None
+        blocked = np.zeros_like(plan.free)
+        reach = sim.crowd.radius_m + sim.config.agent.radius_m + self.margin_m
+        for p in sim.crowd.pos:
+            if np.hypot(*(p - sim.agent_xy)) > sim.config.lidar.view_range_m:
+                continue
+            r0, c0 = plan.cell_of(p - reach)
+            r1, c1 = plan.cell_of(p + reach)
+            blocked[r0 : r1 + 1, c0 : c1 + 1] = True
+        path = plan.plan(sim.agent_xy, sim.goal_xy, blocked=blocked)
+        if not path:
+            path = plan.plan(sim.agent_xy, sim.goal_xy)
+        target = path[0] if path else sim.goal_xy
+        if path and np.hypot(*(target - sim.agent_xy)) < 0.5 * plan.cell_m and len(path) > 1:
+            target = path[1]
+        for a in _ranked_moves(sim, target)[:3]:
+            if _safe(sim, a, self.margin_m):
+                return a
+        return STAY

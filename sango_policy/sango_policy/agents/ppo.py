@@ -1,0 +1,58 @@
+"""The PPO agent: a Stable-Baselines3 model behind the shared observation builder."""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import PolicyError
+
+
+def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
+    """Load a PPO zip and check its observation space matches ``expected``; errors name both."""
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    p = Path(path)
+    if not p.is_file():
+        raise PolicyError(f"{p}: model file not found")
+    if not zipfile.is_zipfile(p):
+        raise PolicyError(f"{p}: not a Stable-Baselines3 model (not a zip file)")
+    try:
+        model = PPO.load(p, device="cpu")
+    except Exception as exc:  # SB3 raises many types for corrupt archives
+        raise PolicyError(f"{p}: cannot load model ({type(exc).__name__}: {exc})") from None
+    got = model.observation_space
+    if not isinstance(got, gym.spaces.Dict) or set(got.spaces) != set(expected.spaces):
+        have = sorted(got.spaces) if isinstance(got, gym.spaces.Dict) else got
+        raise PolicyError(
+            f"{p}: observation keys {have} do not match the env's {sorted(expected.spaces)} "
+            "(a with/without-grouping mismatch?)"
+        )
+    for k, sp in expected.spaces.items():
+        if got.spaces[k].shape != sp.shape:
+            raise PolicyError(
+                f"{p}: observation {k!r} has shape {got.spaces[k].shape}, env has {sp.shape}"
+            )
+    return model
+
+
+class PpoAgent:
+    """Greedy (deterministic) actions of a trained model."""
+
+    def __init__(self, path: str | Path, expected: gym.spaces.Dict, label: str = "") -> None:
+        self.model = load_model(path, expected)
+        self.name = label or Path(path).name
+
+    def reset(self, sim: object) -> None:
+        pass
+
+    def predict(self, obs: dict[str, NDArray[np.float32]]) -> int:
+        action, _ = self.model.predict(obs, deterministic=True)
+        return int(action)

@@ -1,0 +1,133 @@
+"""Benchmarks behind ``sango bench sim`` and ``sango bench train`` (they measure, then print)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from sango_sim.scenarios import get_scenario
+from sango_sim.simulator import Simulator
+
+
+def bench_sim(scenario: str, steps: int = 3000, seed: int = 0) -> dict[str, Any]:
+    """Simulator steps per second (people + LiDAR + step info), random king moves."""
+    cfg = get_scenario(scenario).config
+    sim = Simulator(cfg, seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(9, size=steps)
+    for a in actions[:50]:  # warm-up
+        sim.step(int(a))
+    elapsed = 0.0
+    done = 0
+    while done < steps:
+        t0 = time.perf_counter()
+        n = 0
+        while done + n < steps:
+            info = sim.step(int(actions[done + n]))
+            n += 1
+            if info.reached_goal or info.timeout:
+                break
+        elapsed += time.perf_counter() - t0
+        done += n
+        sim.reset()  # resets are not counted: they rebuild flow fields once per episode
+    return {
+        "scenario": scenario,
+        "dynamic": cfg.people.n_dynamic,
+        "steps_per_s": round(steps / elapsed, 1),
+    }
+
+
+def bench_sim_scaling(sizes: tuple[int, ...] = (10, 30, 100, 300, 1000)) -> list[dict[str, Any]]:
+    """Step cost as the crowd grows, in a COG hall sized so density stays walkable."""
+    rows = []
+    base = get_scenario("cog-complex").config
+    for n in sizes:
+        side = max(25.0, float(np.sqrt(n / 0.08)))
+        cfg = replace(
+            base,
+            world=replace(base.world, width_m=side, height_m=side),
+            people=replace(base.people, n_dynamic=n),
+            agent=replace(base.agent, min_start_goal_m=min(12.0, side / 2)),
+        )
+        sim = Simulator(cfg, seed=0)
+        steps = 300 if n <= 300 else 60
+        t0 = time.perf_counter()
+        for k in range(steps):
+            info = sim.step(k % 9)
+            if info.reached_goal or info.timeout:
+                sim.reset()
+        dt = time.perf_counter() - t0
+        rows.append(
+            {"dynamic": n, "hall_m": round(side, 1), "step_us": round(1e6 * dt / steps, 1)}
+        )
+    return rows
+
+
+class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
+    """Same spaces as the SANGO env, no work: the SB3 ceiling on this machine."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        self.observation_space = space
+        self.action_space = gym.spaces.Discrete(9)
+        self._obs = {k: np.zeros(s.shape, dtype=np.float32) for k, s in space.spaces.items()}
+        self._t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self._t = 0
+        return self._obs, {}
+
+    def step(self, action: Any) -> Any:
+        self._t += 1
+        return self._obs, 0.0, False, self._t >= 200, {}
+
+
+def _ppo_fps(make_env: Any, steps: int, n_envs: int) -> float:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from .training import TrainConfig
+
+    torch.set_num_threads(1)
+    c = TrainConfig()
+    venv = DummyVecEnv([make_env for _ in range(n_envs)])
+    model = PPO(
+        "MultiInputPolicy",
+        venv,
+        learning_rate=c.learning_rate,
+        gamma=c.gamma,
+        n_steps=c.n_steps,
+        batch_size=c.batch_size,
+        n_epochs=c.n_epochs,
+        policy_kwargs={"net_arch": list(c.net_arch)},
+        device="cpu",
+        seed=0,
+        verbose=0,
+    )
+    model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=steps, reset_num_timesteps=False)
+    return float(model.num_timesteps - c.n_steps * n_envs) / (time.perf_counter() - t0)
+
+
+def bench_train(scenario: str, steps: int = 4096) -> dict[str, Any]:
+    """End-to-end PPO env steps/s on the scenario and on the trivial env, in the same run."""
+    from .env import SangoEnv
+    from .observation import ObservationConfig, observation_space
+    from .training import TrainConfig
+
+    n_envs = TrainConfig().n_envs
+    get_scenario(scenario)
+    train_fps = _ppo_fps(lambda: SangoEnv(scenario=scenario), steps, n_envs)
+    space = observation_space(ObservationConfig(), True)
+    ceiling = _ppo_fps(lambda: _TrivialDictEnv(space), steps, n_envs)
+    return {
+        "scenario": scenario,
+        "train_fps": round(train_fps, 1),
+        "ceiling_fps": round(ceiling, 1),
+        "ratio": round(train_fps / ceiling, 3),
+    }

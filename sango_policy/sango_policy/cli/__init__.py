@@ -1,0 +1,1 @@
+"""The ``sango`` command line (CONTRACTS.md)."""

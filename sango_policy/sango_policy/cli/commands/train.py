@@ -1,0 +1,49 @@
+"""``sango train``: PPO with progress bar, TensorBoard, CSV episode log, checkpoints."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("train", help="train a PPO agent")
+    p.add_argument(
+        "--scenario",
+        required=True,
+        help="scenario name, or several joined by commas (one drawn per episode)",
+    )
+    p.add_argument("--no-grouping", action="store_true", help="the without-grouping agent")
+    p.add_argument("--steps", type=int, default=250_000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="run directory (default runs/<scenario>-...)")
+    p.add_argument("--resume", default=None, help="run directory whose checkpoint to continue")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from sango_sim.scenarios import get_scenario
+
+    from ...training import train
+    from ..main import UsageError
+
+    names = tuple(s for s in args.scenario.split(",") if s)
+    for n in names:
+        get_scenario(n)  # unknown names list the valid ones
+    if args.steps < 1:
+        raise UsageError(f"--steps must be >= 1, got {args.steps}")
+    grouping = not args.no_grouping
+    tag = f"{names[0] if len(names) == 1 else 'mix'}-{'grouping' if grouping else 'nogrouping'}"
+    out = Path(args.out or (args.resume or f"runs/{tag}"))
+    final = train(
+        names,
+        grouping,
+        args.steps,
+        args.seed,
+        out,
+        resume=Path(args.resume) if args.resume else None,
+        progress=not args.no_progress,
+    )
+    print(f"model: {final}")
+    return 0

@@ -1,0 +1,137 @@
+"""Gymnasium bridge: ``sango/COG-v0`` and ``sango/MOSANG-v0`` over the same core as ROS."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+from sango_sim.actions import N_ACTIONS
+from sango_sim.scenarios import get_scenario
+
+from .observation import ObservationConfig, observation_space
+from .reward import RewardConfig
+from .world import SangoWorld, WorldConfig
+
+
+class SangoEnv(gym.Env[dict[str, NDArray[np.float32]], np.int64]):
+    """Socially aware navigation among (grouped) people with king's moves.
+
+    ## Action space
+    ``Discrete(9)``: 0 up, 1 down, 2 left, 3 right, 4 right-up, 5 left-up, 6 right-down,
+    7 left-down, 8 stay. A move into a wall, static obstacle or the boundary is refused.
+
+    ## Observation space (``Dict``, every Box in [-1, 1] or [0, 1], float32)
+    | key | shape | content |
+    |---|---|---|
+    | agent | 2 | position / world size |
+    | goal | 3 | goal vector / world diagonal, distance / diagonal |
+    | waypoint | 2 | direction to the point 2 m along the static shortest path to the goal |
+    | scan | 72 | pseudo-LiDAR (360 beams, 8 m) min-pooled, / range |
+    | static | 24 | nearest static obstacle point per 45-degree sector: distance, cos, sin |
+    | people | 48 | 8 nearest people in view: distance, cos, sin, relative velocity, present |
+    | groups | 18 | SANGO only: 3 nearest groups: distance, cos, sin, radius, size, nearest |
+
+    ## Rewards
+    The paper's equation 1, see :mod:`sango_policy.reward`; each term is reported in
+    ``info["reward_terms"]``. The without-grouping variant drops the group terms and key.
+
+    ## Episode end
+    ``terminated`` when the goal is reached; ``truncated`` at the scenario horizon ``tau``.
+    Collisions do not end an episode.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 8}
+
+    def __init__(
+        self,
+        scenario: str = "cog-complex",
+        grouping: bool = True,
+        render_mode: str | None = None,
+        scenarios: tuple[str, ...] | None = None,
+        reward: RewardConfig | None = None,
+        observation: ObservationConfig | None = None,
+    ) -> None:
+        names = tuple(scenarios) if scenarios else (scenario,)
+        self.scenario_names = names
+        self.grouping = grouping
+        wcfg = WorldConfig(
+            grouping=grouping,
+            reward=reward or RewardConfig(),
+            observation=observation or ObservationConfig(),
+        )
+        self.worlds = [SangoWorld(get_scenario(n).config, wcfg, seed=0) for n in names]
+        self.world = self.worlds[0]
+        self.observation_space = observation_space(wcfg.observation, grouping)
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        self._renderer: Any = None
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+        super().reset(seed=seed)
+        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+        self.world = self.worlds[k]
+        sim_seed = int(self.np_random.integers(2**31 - 1))
+        obs = self.world.reset(sim_seed)
+        return obs, {"scenario": self.scenario_names[k]}
+
+    def step(
+        self, action: Any
+    ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
+        info, terms = self.world.step(int(action))
+        obs = self.world.observe()
+        stats = self.world.stats
+        out: dict[str, Any] = {
+            "scenario": self.scenario_names[self.worlds.index(self.world)],
+            "reward_terms": terms.as_dict(),
+            "collision": info.collision,
+            "reached_goal": info.reached_goal,
+        }
+        terminated = info.reached_goal
+        truncated = info.timeout
+        if terminated or truncated:
+            out["episode_metrics"] = {
+                "discomfort": stats.discomfort,
+                "group_intrusion_pct": 100.0 * stats.group_intrusion / max(1, stats.steps),
+                "dynamic_collision_pct": 100.0 * stats.coll_dyn / max(1, stats.steps),
+                "success": float(info.reached_goal),
+                "return": stats.ret,
+                "steps": float(stats.steps),
+            }
+        if self.render_mode == "human":
+            self.render()
+        return obs, terms.total, terminated, truncated, out
+
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from sango_sim.rendering import Renderer
+
+            self._renderer = Renderer(self.render_mode)
+        w = self.world
+        return self._renderer.draw(w.sim, w.groups, w.previous_groups)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def register_envs() -> None:
+    """Register the two env ids (idempotent)."""
+    for env_id, default in (
+        ("sango/COG-v0", "cog-complex"),
+        ("sango/MOSANG-v0", "mosang-complex"),
+    ):
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="sango_policy.env:SangoEnv",
+                kwargs={"scenario": default},
+            )

@@ -1,0 +1,107 @@
+"""Run episodes of any agent (PPO model or baseline) through a SangoWorld."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from sango_sim.config import SimConfig
+from sango_sim.simulator import Simulator
+
+from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent
+from .agents.ppo import PpoAgent
+from .errors import PolicyError
+from .metrics import EpisodeStats
+from .models import shipped_model_path
+from .observation import ObservationConfig, observation_space
+from .world import SangoWorld, WorldConfig
+
+BASELINES = ("random", "greedy", "astar")
+
+
+@dataclass
+class EpisodeResult:
+    outcome: str  # "goal" | "timeout" | "stopped"
+    steps: int
+    stats: EpisodeStats
+
+
+def make_agent(
+    policy: str | None,
+    scenario: str,
+    cfg: SimConfig,
+    grouping: bool,
+    seed: int = 0,
+    default_fallback: str | None = None,
+) -> tuple[Any, str]:
+    """(agent, label) for a policy argument: a baseline name, a model path, or None (shipped)."""
+    if policy is None:
+        path = shipped_model_path(scenario, grouping)
+        if path is None:
+            if default_fallback is None:
+                raise PolicyError(
+                    f"no shipped model for scenario {scenario!r} "
+                    f"({'with' if grouping else 'without'} grouping); pass --policy"
+                )
+            policy = default_fallback
+        else:
+            policy = str(path)
+    if policy == "random":
+        return RandomAgent(seed), "random"
+    if policy == "greedy":
+        return GreedyAgent(), "greedy"
+    if policy == "astar":
+        return AstarAgent(), "astar"
+    space = observation_space(ObservationConfig(), grouping)
+    return PpoAgent(policy, space), Path(policy).name
+
+
+def run_episode(
+    world_or_sim: SangoWorld | Simulator,
+    agent: Any,
+    grouping: bool = True,
+    seed: int | None = None,
+    on_step: Callable[..., None] | None = None,
+    max_steps: int | None = None,
+    on_record: Callable[[SangoWorld, int, str, str | None], None] | None = None,
+) -> EpisodeResult:
+    """One episode from reset to goal or timeout; ``on_step(sim, groups, prev, outcome)``."""
+    if isinstance(world_or_sim, Simulator):
+        world = SangoWorld.__new__(SangoWorld)
+        world.cfg = WorldConfig(grouping=grouping)
+        world.sim = world_or_sim
+        from sango_grouping import GroupTracker
+
+        world.tracker = GroupTracker(world.cfg.grouping_cfg)
+        world._start_episode()
+    else:
+        world = world_or_sim
+        world.reset(seed)
+    agent.reset(world.sim)
+    obs = world.observe()
+    if on_step:
+        on_step(world.sim, world.groups, world.previous_groups, None)
+    outcome = "stopped"
+    while True:
+        a = (
+            agent.predict(obs)
+            if isinstance(agent, PpoAgent)
+            else agent.act(world.sim, world.groups)
+        )
+        info, _ = world.step(a)
+        obs = world.observe()
+        done = info.reached_goal or info.timeout
+        out = "goal" if info.reached_goal else ("timeout" if info.timeout else None)
+        if on_record:
+            on_record(world, a, info.collision, out)
+        if on_step:
+            on_step(world.sim, world.groups, world.previous_groups, out)
+        if done:
+            outcome = out or "stopped"
+            break
+        if max_steps is not None and world.sim.t >= max_steps:
+            break
+    world.stats.outcome = outcome if outcome != "stopped" else world.stats.outcome
+    return EpisodeResult(outcome, world.sim.t, world.stats)

@@ -1,0 +1,201 @@
+"""PPO training (Stable-Baselines3, MultiInputPolicy) with CSV episode logs and checkpoints.
+
+Paper hyperparameters: learning rate 0.0006, gamma 0.97. The rest are documented in
+:class:`TrainConfig`. ``torch.set_num_threads(1)``: on this 2-core machine SB3 PPO is ~10x
+faster with one thread than with two.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sango_sim.params import param, validate_fields
+
+from .errors import PolicyError
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """PPO settings; lr and gamma from the paper, the rest chosen for this task and machine."""
+
+    learning_rate: float = param(0.0006, "Adam learning rate (paper)", low=0.0, low_open=True)
+    gamma: float = param(0.97, "discount (paper)", low=0.0, high=1.0)
+    n_envs: int = param(4, "vectorised envs (DummyVecEnv: one process)", low=1)
+    n_steps: int = param(256, "rollout steps per env per update", low=8)
+    batch_size: int = param(256, "minibatch size", low=8)
+    n_epochs: int = param(5, "epochs per update", low=1)
+    gae_lambda: float = param(0.95, "GAE lambda", low=0.0, high=1.0)
+    ent_coef: float = param(0.01, "entropy bonus", low=0.0)
+    clip_range: float = param(0.2, "PPO clip range", low=0.0, low_open=True)
+    net_arch: tuple[int, ...] = param((128, 128), "hidden layers of policy and value nets")
+    normalize_reward: bool = param(True, "scale rewards by a running return std (training only)")
+    checkpoint_every: int = param(20_000, "env steps between checkpoints", low=1)
+
+    def __post_init__(self) -> None:
+        validate_fields(self, "train.")
+
+
+class _EpisodeLogger:
+    """Writes one CSV row per finished episode (the paper's training curves come from it)."""
+
+    FIELDS = (
+        "timesteps",
+        "scenario",
+        "return",
+        "steps",
+        "success",
+        "discomfort",
+        "group_intrusion_pct",
+        "dynamic_collision_pct",
+        "wall_s",
+    )
+
+    def __init__(self, path: Path) -> None:
+        new = not path.exists()
+        self.f = path.open("a", newline="")
+        self.w = csv.writer(self.f)
+        if new:
+            self.w.writerow(self.FIELDS)
+        self.t0 = time.time()
+
+    def row(self, timesteps: int, scenario: str, m: dict[str, float]) -> None:
+        self.w.writerow(
+            [
+                timesteps,
+                scenario,
+                f"{m['return']:.3f}",
+                int(m["steps"]),
+                int(m["success"]),
+                f"{m['discomfort']:.4f}",
+                f"{m['group_intrusion_pct']:.3f}",
+                f"{m['dynamic_collision_pct']:.3f}",
+                f"{time.time() - self.t0:.1f}",
+            ]
+        )
+
+    def close(self) -> None:
+        self.f.close()
+
+
+def _atomic_save(model: Any, path: Path) -> None:
+    tmp = path.with_suffix(".tmp.zip")
+    model.save(tmp)
+    os.replace(tmp, path)
+
+
+def make_vec_env(scenarios: tuple[str, ...], grouping: bool, n_envs: int, seed: int) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from .env import SangoEnv
+
+    def factory(rank: int) -> Any:
+        def _make() -> Any:
+            env = SangoEnv(scenario=scenarios[0], scenarios=scenarios, grouping=grouping)
+            env.reset(seed=seed + rank)
+            return Monitor(env)
+
+        return _make
+
+    return DummyVecEnv([factory(i) for i in range(n_envs)])
+
+
+def train(
+    scenarios: tuple[str, ...],
+    grouping: bool,
+    steps: int,
+    seed: int,
+    out: Path,
+    cfg: TrainConfig | None = None,
+    resume: Path | None = None,
+    progress: bool = True,
+) -> Path:
+    """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json)."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)
+    cfg = cfg or TrainConfig()
+    out.mkdir(parents=True, exist_ok=True)
+    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed)
+    if cfg.normalize_reward:
+        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    ckpt = out / "checkpoint.zip"
+    start_from = None
+    if resume is not None:
+        cand = resume / "checkpoint.zip"
+        if not cand.is_file():
+            raise PolicyError(f"{cand}: no checkpoint to resume from")
+        start_from = cand
+    if start_from is not None:
+        model = PPO.load(start_from, env=venv, device="cpu")
+        model.tensorboard_log = str(out / "tb")
+    else:
+        model = PPO(
+            "MultiInputPolicy",
+            venv,
+            learning_rate=cfg.learning_rate,
+            gamma=cfg.gamma,
+            n_steps=cfg.n_steps,
+            batch_size=cfg.batch_size,
+            n_epochs=cfg.n_epochs,
+            gae_lambda=cfg.gae_lambda,
+            ent_coef=cfg.ent_coef,
+            clip_range=cfg.clip_range,
+            policy_kwargs={"net_arch": list(cfg.net_arch)},
+            seed=seed,
+            device="cpu",
+            tensorboard_log=str(out / "tb"),
+            verbose=0,
+        )
+    log = _EpisodeLogger(out / "episodes.csv")
+    meta = {
+        "scenarios": list(scenarios),
+        "grouping": grouping,
+        "seed": seed,
+        "steps": steps,
+        "train": asdict(cfg),
+    }
+    (out / "run.json").write_text(json.dumps(meta, indent=2))
+
+    class LogAndCheckpointCallback(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                m = info.get("episode_metrics")
+                if m is not None:
+                    log.row(self.num_timesteps, info.get("scenario", scenarios[0]), m)
+                    for k in ("discomfort", "group_intrusion_pct", "success"):
+                        self.logger.record_mean(f"sango/{k}", m[k])
+            if (
+                self.num_timesteps // cfg.checkpoint_every
+                != (self.num_timesteps - self.training_env.num_envs) // cfg.checkpoint_every
+            ):
+                _atomic_save(self.model, ckpt)
+                log.f.flush()
+            return True
+
+    remaining = max(0, steps - model.num_timesteps)
+    try:
+        model.learn(
+            total_timesteps=remaining,
+            callback=LogAndCheckpointCallback(),
+            progress_bar=progress,
+            reset_num_timesteps=start_from is None,
+            tb_log_name="ppo",
+        )
+    finally:
+        log.close()
+    _atomic_save(model, ckpt)
+    final = out / "model.zip"
+    _atomic_save(model, final)
+    np.save(out / "done.npy", np.array([model.num_timesteps]))
+    return final

@@ -1,0 +1,158 @@
+"""One SANGO step assembled: simulate, group the people in view, reward, observe, measure.
+
+The Gymnasium env, evaluation and rendering all step through :class:`SangoWorld`, so the
+reward, observation and metrics of a state are computed in exactly one place.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from sango_grouping.groups import distance_to_hull
+from sango_sim.config import SimConfig
+from sango_sim.simulator import Simulator, StepInfo
+
+from sango_grouping import Group, GroupingConfig, GroupTracker
+
+from .metrics import EpisodeStats
+from .observation import (
+    GroupView,
+    ObservationConfig,
+    ObservationInput,
+    build_observation,
+)
+from .reward import RewardConfig, RewardTerms, compute_reward
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything besides the simulator that shapes a SANGO step."""
+
+    grouping: bool = True
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    grouping_cfg: GroupingConfig = field(default_factory=GroupingConfig)
+
+
+def group_views(
+    groups: list[Group], people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64]
+) -> list[GroupView]:
+    """Observation summaries of the visible groups."""
+    out = []
+    for g in groups:
+        if not g.visible:
+            continue
+        m = np.asarray(g.members, dtype=np.int64)
+        d = np.hypot(*(people_xy[m] - agent_xy).T) if len(m) else np.array([np.inf])
+        out.append(GroupView(g.centroid, g.radius_m, len(m), float(d.min())))
+    return out
+
+
+def observation_input(sim: Simulator, groups: list[Group]) -> ObservationInput:
+    """The observation input of a simulator state (the ROS node builds the same from topics)."""
+    view = sim.last_info.in_view
+    return ObservationInput(
+        agent_xy=sim.agent_xy,
+        goal_xy=sim.goal_xy,
+        waypoint_xy=sim.waypoint(),
+        world_size_m=(sim.grid.width_m, sim.grid.height_m),
+        scan=sim.last_scan,
+        static_scan=sim.last_static_scan,
+        scan_angle_min=0.0,
+        people_xy=sim.crowd.pos[view],
+        people_vel=sim.crowd.vel[view],
+        groups=group_views(groups, sim.crowd.pos, sim.agent_xy),
+    )
+
+
+class SangoWorld:
+    """Simulator + group tracker + reward + observation + per-episode statistics."""
+
+    def __init__(
+        self, sim_cfg: SimConfig, cfg: WorldConfig | None = None, seed: int | None = None
+    ) -> None:
+        self.cfg = cfg or WorldConfig()
+        self.sim = Simulator(sim_cfg, seed=seed)
+        self.tracker = GroupTracker(self.cfg.grouping_cfg)
+        self.stats = EpisodeStats()
+        self.last_terms = RewardTerms()
+        self._start_episode()
+
+    @property
+    def groups(self) -> list[Group]:
+        return self.tracker.current
+
+    @property
+    def previous_groups(self) -> list[Group]:
+        return self.tracker.previous
+
+    def _track(self) -> None:
+        s = self.sim
+        self.tracker.update(s.crowd.pos, s.crowd.vel, s.agent_xy, s.t * s.config.dt_s)
+
+    def _start_episode(self) -> None:
+        self.tracker.reset()
+        self._track()
+        self.stats = EpisodeStats(dt_s=self.sim.config.dt_s, shortest_m=self.sim.shortest_path_m)
+
+    def reset(self, seed: int | None = None) -> dict[str, NDArray[np.float32]]:
+        self.sim.reset(seed)
+        self._start_episode()
+        return self.observe()
+
+    def observe(self) -> dict[str, NDArray[np.float32]]:
+        return build_observation(
+            observation_input(self.sim, self.groups), self.cfg.observation, self.cfg.grouping
+        )
+
+    def step(self, action: int) -> tuple[StepInfo, RewardTerms]:
+        s = self.sim
+        before = s.agent_xy.copy()
+        info = s.step(action)
+        self._track()
+        n = s.crowd.n
+        core = np.zeros(n, dtype=bool)
+        boundary = np.zeros(n, dtype=bool)
+        for g in self.groups:
+            if g.visible:
+                core[list(g.core)] = True
+                boundary[list(g.boundary)] = True
+        contact = s.config.agent.radius_m + s.crowd.radius_m
+        centre = info.people_gap_m + contact
+        terms = compute_reward(
+            self.cfg.reward,
+            people_dist_m=centre,
+            contact_m=contact,
+            core_mask=core,
+            boundary_mask=boundary,
+            blocked=info.blocked,
+            boundary_dist_m=info.boundary_dist_m,
+            dist_to_goal_m=info.dist_to_goal_m,
+            prev_dist_to_goal_m=info.prev_dist_to_goal_m,
+            reached_goal=info.reached_goal,
+            timeout=info.timeout,
+            grouping=self.cfg.grouping,
+        )
+        self.last_terms = terms
+        moved = float(np.hypot(*(s.agent_xy - before)))
+        agent_v = (s.agent_xy - before) / s.config.dt_s
+        view = info.in_view
+        gd = {g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible}
+        self.stats.add(
+            reward=terms.total,
+            collision=info.collision,
+            moved_m=moved,
+            centre_dist=centre,
+            gap=info.people_gap_m,
+            rel_pos=s.crowd.pos[view] - s.agent_xy,
+            rel_vel=s.crowd.vel[view] - agent_v,
+            contact_m=contact,
+            group_dist=gd,
+        )
+        if info.reached_goal:
+            self.stats.outcome = "goal"
+        elif info.timeout:
+            self.stats.outcome = "timeout"
+        return info, terms

@@ -1,0 +1,1 @@
+"""Simulator core (MOSANG/COG worlds, people, pseudo-LiDAR) and the sim node."""

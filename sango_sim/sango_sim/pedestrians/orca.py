@@ -1,0 +1,62 @@
+"""ORCA through RVO2 (the pyrvo bindings): reciprocal avoidance among people."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyrvo
+from numpy.typing import NDArray
+
+from ..config import PeopleConfig
+
+
+class OrcaCrowd:
+    """All people live in one RVO2 simulator; only ORCA people take its velocities.
+
+    The others are pushed in each substep with their own position and velocity, so ORCA people
+    avoid them too. Walls are enforced by the crowd's wall constraint afterwards.
+    """
+
+    def __init__(
+        self,
+        pos: NDArray[np.float64],
+        max_speed: NDArray[np.float64],
+        radius_m: float,
+        cfg: PeopleConfig,
+        dt_s: float,
+    ) -> None:
+        self.sim = pyrvo.RVOSimulator()
+        self.sim.set_time_step(float(dt_s))
+        self.sim.set_agent_defaults(
+            cfg.orca_neighbor_dist_m,
+            cfg.orca_max_neighbors,
+            cfg.orca_time_horizon_s,
+            1.0,
+            float(radius_m) + 0.02,
+            float(np.max(max_speed, initial=1.0)),
+            (0.0, 0.0),
+        )
+        self.ids = [self.sim.add_agent((float(x), float(y))) for x, y in pos]
+        for i, s in zip(self.ids, max_speed):
+            self.sim.set_agent_max_speed(i, float(s))
+
+    def velocities(
+        self,
+        pos: NDArray[np.float64],
+        vel: NDArray[np.float64],
+        v_pref: NDArray[np.float64],
+        orca_idx: NDArray[np.int64],
+    ) -> NDArray[np.float64]:
+        """New velocities of the people in ``orca_idx`` after one ORCA step."""
+        sim = self.sim
+        for i, ((x, y), (vx, vy)) in enumerate(zip(pos.tolist(), vel.tolist())):
+            sim.set_agent_position(i, (x, y))
+            sim.set_agent_velocity(i, (vx, vy))
+        for i in orca_idx.tolist():
+            sim.set_agent_pref_velocity(i, (float(v_pref[i, 0]), float(v_pref[i, 1])))
+        sim.do_step()
+        out = np.empty((len(orca_idx), 2))
+        for k, i in enumerate(orca_idx.tolist()):
+            v = sim.get_agent_velocity(i)
+            out[k, 0] = v.x
+            out[k, 1] = v.y
+        return out

@@ -1,0 +1,86 @@
+"""A coarse planning grid for people (and the A* baseline) over a fine occupancy grid."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from ..worlds.grid import GridMap
+from .astar import astar
+
+
+class PlanGrid:
+    """Cells of ``cell_m`` whose centre keeps ``clearance_m`` from every obstacle.
+
+    Planning on this grid is what makes noisy A* cheap on 0.1 m MOSANG maps; its free cells are
+    labelled by connected region so destinations are always reachable.
+    """
+
+    def __init__(self, grid: GridMap, cell_m: float, clearance_m: float) -> None:
+        self.grid = grid
+        self.cell_m = max(cell_m, grid.resolution_m)
+        self.cols = max(1, math.floor(grid.width_m / self.cell_m))
+        self.rows = max(1, math.floor(grid.height_m / self.cell_m))
+        rr, cc = np.mgrid[0 : self.rows, 0 : self.cols]
+        centers = np.stack([(cc.ravel() + 0.5) * self.cell_m, (rr.ravel() + 0.5) * self.cell_m], 1)
+        dist, _ = grid.obstacle_distance(centers)
+        self.free: NDArray[np.bool_] = (dist >= clearance_m).reshape(self.rows, self.cols)
+        self.labels, n = ndimage.label(self.free, structure=np.ones((3, 3), dtype=bool))
+        sizes = np.bincount(self.labels.ravel(), minlength=n + 1)
+        sizes[0] = 0
+        self.main_label = int(np.argmax(sizes)) if n else 0
+        self._main_cells = np.argwhere(self.labels == self.main_label) if n else np.zeros((0, 2))
+
+    def cell_of(self, xy: NDArray[np.float64]) -> tuple[int, int]:
+        c = min(max(int(xy[0] / self.cell_m), 0), self.cols - 1)
+        r = min(max(int(xy[1] / self.cell_m), 0), self.rows - 1)
+        return r, c
+
+    def center(self, rc: tuple[int, int]) -> NDArray[np.float64]:
+        return np.array([(rc[1] + 0.5) * self.cell_m, (rc[0] + 0.5) * self.cell_m])
+
+    def nearest_free(self, xy: NDArray[np.float64]) -> tuple[int, int] | None:
+        """The free cell of the main region nearest to a point."""
+        if len(self._main_cells) == 0:
+            return None
+        r, c = self.cell_of(xy)
+        if self.labels[r, c] == self.main_label:
+            return r, c
+        d = np.abs(self._main_cells - np.array([r, c])).sum(axis=1)
+        k = int(np.argmin(d))
+        return int(self._main_cells[k, 0]), int(self._main_cells[k, 1])
+
+    def random_free(self, rng: np.random.Generator) -> NDArray[np.float64]:
+        """A random point (cell centre) in the main free region."""
+        k = int(rng.integers(len(self._main_cells)))
+        return self.center((int(self._main_cells[k, 0]), int(self._main_cells[k, 1])))
+
+    @property
+    def n_main(self) -> int:
+        return len(self._main_cells)
+
+    def plan(
+        self,
+        start_xy: NDArray[np.float64],
+        goal_xy: NDArray[np.float64],
+        cost: NDArray[np.float64] | None = None,
+        blocked: NDArray[np.bool_] | None = None,
+    ) -> list[NDArray[np.float64]] | None:
+        """Waypoints (world metres, cell centres) from start to goal, ending at ``goal_xy``."""
+        s = self.nearest_free(start_xy)
+        g = self.nearest_free(goal_xy)
+        if s is None or g is None:
+            return None
+        free = self.free if blocked is None else (self.free & ~blocked)
+        if blocked is not None:
+            free[s] = True
+            free[g] = True
+        cells = astar(free, s, g, cost)
+        if cells is None:
+            return None
+        pts = [self.center(rc) for rc in cells[1:]]
+        pts.append(np.asarray(goal_xy, dtype=float))
+        return pts

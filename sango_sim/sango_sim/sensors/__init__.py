@@ -1,0 +1,5 @@
+"""Pseudo-LiDAR and the local view."""
+
+from .lidar import Lidar
+
+__all__ = ["Lidar"]

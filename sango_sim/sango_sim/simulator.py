@@ -1,0 +1,201 @@
+"""The simulator core: one world, one robot doing king's moves, a crowd, a pseudo-LiDAR.
+
+Pure numpy; the Gymnasium env, the ROS sim node and the CLI all drive this class.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from .actions import STAY, move_delta
+from .config import SimConfig
+from .errors import PlacementError
+from .pedestrians import Crowd
+from .planning.flow import FlowField
+from .sensors import Lidar
+from .worlds import BOUNDARY, FREE, GridMap, blueprint_to_cells, build_cog_cells, load_blueprint
+from .worlds.blueprint import resolve_blueprint
+
+COLLISION_KINDS = ("none", "dynamic", "static", "boundary")
+
+
+@dataclass
+class StepInfo:
+    """What happened in one step: everything the reward and the metrics need."""
+
+    t: int
+    action: int
+    collision: str  # "none" | "dynamic" | "static" | "boundary" (dynamic wins over the others)
+    blocked: str  # "none" | "static" | "boundary": the move was refused
+    collided_people: NDArray[np.int64]
+    people_gap_m: NDArray[np.float64]  # surface-to-surface distance to every person
+    in_view: NDArray[np.int64]  # people within lidar.view_range_m
+    dist_to_goal_m: float
+    prev_dist_to_goal_m: float
+    boundary_dist_m: float
+    reached_goal: bool
+    timeout: bool
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Simulator:
+    """A SANGO world. ``reset(seed)`` then ``step(action)`` until ``reached_goal`` or timeout."""
+
+    def __init__(self, config: SimConfig, seed: int | None = None) -> None:
+        self.config = config
+        self._seed = seed
+        self.rng = np.random.default_rng(seed)
+        self._static_cells: NDArray[np.int8] | None = None
+        if config.world.kind == "mosang":
+            path = resolve_blueprint(config.world.blueprint)
+            grey = load_blueprint(path)
+            self._static_cells = blueprint_to_cells(grey, config.world, source=str(path))
+        self.grid: GridMap
+        self.crowd: Crowd
+        self.lidar: Lidar
+        self.goal_field: FlowField
+        self.t = 0
+        self.episode = -1
+        self.reset(seed)
+
+    # ----------------------------------------------------------------- episode
+    def reset(self, seed: int | None = None) -> StepInfo:
+        """New episode; same seed, same world, people and trajectories."""
+        cfg = self.config
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.episode += 1
+        if self._static_cells is not None:
+            cells = self._static_cells
+        else:
+            cells = build_cog_cells(cfg.world, self.rng)
+        self.grid = GridMap(cells, cfg.world.resolution_m)
+        self.lidar = Lidar(cfg.lidar, self.grid)
+        self.agent_xy, self.goal_xy = self._sample_start_goal()
+        self.crowd = Crowd(
+            cfg.people,
+            self.grid,
+            self.rng,
+            keep_clear=[self.agent_xy, self.goal_xy],
+            keep_clear_m=max(1.0, cfg.agent.radius_m + cfg.people.radius_m + 0.5),
+        )
+        self.t = 0
+        self.trail = [self.agent_xy.copy()]
+        self.shortest_path_m = self.geodesic_to_goal(self.agent_xy)
+        d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        info = self._info(STAY, "none", d)
+        self.last_info = info
+        self.last_scan, self.last_static_scan = self.lidar.scan_both(
+            self.agent_xy, self.crowd.pos, self.crowd.radius_m
+        )
+        return info
+
+    def _sample_start_goal(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        cfg = self.config.agent
+        g = self.grid
+        free = ~g.occupied
+        rows, cols = np.nonzero(free)
+        centers = g.center_of(rows, cols)
+        clear, _ = g.obstacle_distance(centers)
+        ok = clear >= cfg.clearance_m
+        labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        lab = labels[rows, cols]
+        cand = np.nonzero(ok)[0]
+        if len(cand) < 2:
+            raise PlacementError("agent: no free cell with the required clearance for start/goal")
+        for _ in range(500):
+            a = int(self.rng.choice(cand))
+            same = cand[(lab[cand] == lab[a])]
+            far = same[np.hypot(*(centers[same] - centers[a]).T) >= cfg.min_start_goal_m]
+            if len(far) == 0:
+                continue
+            b = int(self.rng.choice(far))
+            start, goal = centers[a].copy(), centers[b].copy()
+            self.goal_field = FlowField(free, (int(rows[b]), int(cols[b])), None)
+            if np.isfinite(self.goal_field.dist[rows[a], cols[a]]):
+                return start, goal
+        raise PlacementError(
+            f"agent.min_start_goal_m: no reachable start/goal pair {cfg.min_start_goal_m:g} m "
+            "apart in this world"
+        )
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, action: int) -> StepInfo:
+        """Apply one king move, advance people by dt, sense, and report."""
+        cfg = self.config
+        delta = move_delta(action)
+        prev_d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        blocked = "none"
+        if action != STAY:
+            res = self.grid.resolution_m
+            for k in range(1, cfg.agent.step_cells + 1):
+                p = self.agent_xy + delta * (k * res)
+                kind = int(self.grid.kind_at(p)[0])
+                if kind != FREE:
+                    blocked = "boundary" if kind == BOUNDARY else "static"
+                    break
+            if blocked == "none":
+                self.agent_xy = self.agent_xy + delta * (cfg.agent.step_cells * res)
+        self.crowd.step(cfg.dt_s)
+        self.t += 1
+        self.trail.append(self.agent_xy.copy())
+        info = self._info(int(action), blocked, prev_d)
+        self.last_info = info
+        self.last_scan, self.last_static_scan = self.lidar.scan_both(
+            self.agent_xy, self.crowd.pos, self.crowd.radius_m
+        )
+        return info
+
+    def _info(self, action: int, blocked: str, prev_d: float) -> StepInfo:
+        cfg = self.config
+        rel = self.crowd.pos - self.agent_xy
+        centre = np.hypot(rel[:, 0], rel[:, 1])
+        gap = centre - (cfg.agent.radius_m + self.crowd.radius_m)
+        hit = np.nonzero(gap <= 0)[0]
+        collision = "dynamic" if len(hit) else blocked
+        d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        reached = d <= cfg.agent.goal_tolerance_m
+        return StepInfo(
+            t=self.t,
+            action=action,
+            collision=collision,
+            blocked=blocked,
+            collided_people=hit,
+            people_gap_m=gap,
+            in_view=np.nonzero(centre <= cfg.lidar.view_range_m)[0],
+            dist_to_goal_m=d,
+            prev_dist_to_goal_m=prev_d,
+            boundary_dist_m=float(self.grid.boundary_distance(self.agent_xy)[0]),
+            reached_goal=bool(reached),
+            timeout=bool(self.t >= cfg.tau and not reached),
+        )
+
+    # ----------------------------------------------------------------- queries
+    def scan(self) -> NDArray[np.float64]:
+        return self.lidar.scan(self.agent_xy, self.crowd.pos, self.crowd.radius_m)
+
+    def geodesic_to_goal(self, xy: NDArray[np.float64]) -> float:
+        """Shortest 8-connected free-space distance (m) from a point to the goal."""
+        r, c = self.grid.cell_of(xy)
+        return float(self.goal_field.dist[int(r[0]), int(c[0])]) * self.grid.resolution_m
+
+    def waypoint(self, lookahead_m: float = 2.0) -> NDArray[np.float64]:
+        """The point ``lookahead_m`` along the static shortest path to the goal."""
+        hops = max(1, round(lookahead_m / self.grid.resolution_m))
+        r, c = self.grid.cell_of(self.agent_xy)
+        nr, nc = self.goal_field.next_cells(r, c, hops)
+        p = self.grid.center_of(nr, nc)[0]
+        if math.dist(p, self.goal_xy) < self.grid.resolution_m:
+            return self.goal_xy.copy()
+        return p
+
+    @property
+    def name(self) -> str:
+        return Path(self.config.world.blueprint).stem if self.config.world.blueprint else "cog"

@@ -1,0 +1,107 @@
+"""MOSANG: turn a blueprint image into an occupancy grid.
+
+Pipeline: grey image -> rescale by ``grid_scale`` -> pixels darker than ``pixel_threshold`` are
+wall -> drop wall specks under ``min_wall_area_cells`` -> dilate walls by ``dilation_cells`` ->
+free pockets under ``min_free_area_m2`` become wall -> a one-cell BOUNDARY ring around it all.
+One image pixel is one cell at ``grid_scale`` 1.
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+from ..config import WorldConfig
+from ..errors import BlueprintError
+from .grid import BOUNDARY, FREE, WALL
+
+SHIPPED = ("world-1", "world-2", "world-3")
+
+
+def shipped_blueprint(name: str) -> Path:
+    """Path of a blueprint shipped with the package (``world-1`` ... ``world-3``)."""
+    if name not in SHIPPED:
+        raise BlueprintError(f"unknown blueprint {name!r} (shipped: {', '.join(SHIPPED)})")
+    return Path(str(resources.files("sango_sim") / "blueprints" / f"{name}.png"))
+
+
+def resolve_blueprint(name_or_path: str) -> Path:
+    """A shipped name or a file path."""
+    if name_or_path in SHIPPED:
+        return shipped_blueprint(name_or_path)
+    return Path(name_or_path)
+
+
+def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
+    """Read an image as 8-bit grey; any failure is a BlueprintError naming the file."""
+    from PIL import Image, UnidentifiedImageError
+
+    p = Path(path)
+    if not p.is_file():
+        raise BlueprintError(f"{p}: blueprint file not found")
+    try:
+        with Image.open(p) as img:
+            img.load()
+            grey = img.convert("L")
+    except UnidentifiedImageError:
+        raise BlueprintError(f"{p}: not an image PIL can read (PNG or JPEG expected)") from None
+    except (OSError, SyntaxError, ValueError) as exc:
+        raise BlueprintError(f"{p}: corrupt or truncated image ({exc})") from None
+    arr = np.asarray(grey, dtype=np.uint8)
+    if arr.ndim != 2 or arr.size == 0:
+        raise BlueprintError(f"{p}: empty image")
+    return arr
+
+
+def _rescale(grey: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
+    if scale == 1.0:
+        return grey
+    from PIL import Image
+
+    h, w = grey.shape
+    nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    img = Image.fromarray(grey).resize((nw, nh), Image.Resampling.BILINEAR)
+    return np.asarray(img, dtype=np.uint8)
+
+
+def blueprint_to_cells(
+    grey: NDArray[np.uint8], cfg: WorldConfig, source: str = "<image>"
+) -> NDArray[np.int8]:
+    """Cells (row 0 at the bottom) from a grey image (row 0 at the top, as images are)."""
+    img = _rescale(np.asarray(grey, dtype=np.uint8), cfg.grid_scale)
+    wall = img < cfg.pixel_threshold
+    if cfg.min_wall_area_cells > 0 and wall.any():
+        labels, n = ndimage.label(wall, structure=np.ones((3, 3), dtype=bool))
+        sizes = np.bincount(labels.ravel(), minlength=n + 1)
+        keep = sizes >= cfg.min_wall_area_cells
+        keep[0] = False
+        wall = keep[labels]
+    if cfg.dilation_cells > 0 and wall.any():
+        wall = ndimage.binary_dilation(
+            wall, structure=np.ones((3, 3), dtype=bool), iterations=cfg.dilation_cells
+        )
+    # The boundary ring is added before the pocket filter, so pockets touching the edge count.
+    cells = np.full((img.shape[0] + 2, img.shape[1] + 2), BOUNDARY, dtype=np.int8)
+    cells[1:-1, 1:-1] = np.where(wall, WALL, FREE)
+    free = cells == FREE
+    min_cells = cfg.min_free_area_m2 / cfg.resolution_m**2
+    labels, n = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        raise BlueprintError(
+            f"{source}: the blueprint is all wall at pixel_threshold "
+            f"{cfg.pixel_threshold} (no free cell)"
+        )
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    small = sizes < min_cells
+    small[0] = False
+    cells[small[labels]] = WALL
+    if not (cells == FREE).any():
+        raise BlueprintError(
+            f"{source}: no free region of at least {cfg.min_free_area_m2:g} m^2 "
+            f"(world.min_free_area_m2) after dilation"
+        )
+    return np.ascontiguousarray(cells[::-1])

@@ -1,0 +1,125 @@
+"""The occupancy grid every other part of the simulator reads.
+
+Cell (row, col) covers x in [col*res, (col+1)*res) and y in [row*res, (row+1)*res): row 0 is
+the bottom (y = 0), so the array's layout matches ROS's OccupancyGrid with origin (0, 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+
+FREE, WALL, STATIC, BOUNDARY = 0, 1, 2, 3
+
+# Neighbourhood used to refine the nearest-obstacle lookup of a point.
+_NEIGH = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.int64)
+
+
+@dataclass(frozen=True, eq=False)
+class GridMap:
+    """Cells FREE / WALL / STATIC / BOUNDARY at ``resolution_m`` metres per cell."""
+
+    cells: NDArray[np.int8]
+    resolution_m: float
+    occupied: NDArray[np.bool_] = field(init=False, repr=False)
+    _nearest: NDArray[np.int64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        cells = np.ascontiguousarray(self.cells, dtype=np.int8)
+        object.__setattr__(self, "cells", cells)
+        occ = cells != FREE
+        object.__setattr__(self, "occupied", occ)
+        if occ.any():
+            _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
+        else:
+            idx = np.zeros((2, *occ.shape), dtype=np.int64)
+        # For every cell: lower-left corners of the nearest obstacle squares of it and of its 8
+        # neighbours, so a point's distance to obstacles is 9 point-square distances.
+        rows, cols = occ.shape
+        rr, cc = np.mgrid[0:rows, 0:cols]
+        nr = np.clip(rr[..., None] + _NEIGH[:, 0], 0, rows - 1)
+        nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
+        res = self.resolution_m
+        cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r, c, 9, 2)
+        object.__setattr__(self, "_nearest", cand.reshape(rows * cols, 9, 2).astype(np.float64))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (int(self.cells.shape[0]), int(self.cells.shape[1]))
+
+    @property
+    def width_m(self) -> float:
+        return self.cells.shape[1] * self.resolution_m
+
+    @property
+    def height_m(self) -> float:
+        return self.cells.shape[0] * self.resolution_m
+
+    def cell_of(self, xy: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """(rows, cols) of points, clipped into the grid."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        cols = np.minimum(
+            np.maximum((p[:, 0] / self.resolution_m).astype(np.int64), 0), self.cells.shape[1] - 1
+        )
+        rows = np.minimum(
+            np.maximum((p[:, 1] / self.resolution_m).astype(np.int64), 0), self.cells.shape[0] - 1
+        )
+        return rows, cols
+
+    def center_of(self, rows: NDArray[np.int64], cols: NDArray[np.int64]) -> NDArray[np.float64]:
+        """World coordinates of cell centres."""
+        r = np.asarray(rows, dtype=float)
+        c = np.asarray(cols, dtype=float)
+        return np.stack([(c + 0.5) * self.resolution_m, (r + 0.5) * self.resolution_m], axis=-1)
+
+    def kind_at(self, xy: NDArray[np.float64]) -> NDArray[np.int8]:
+        """Cell kind under each point; points outside the grid count as BOUNDARY."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        inside = (
+            (p[:, 0] >= 0) & (p[:, 1] >= 0) & (p[:, 0] < self.width_m) & (p[:, 1] < self.height_m)
+        )
+        rows, cols = self.cell_of(p)
+        out = self.cells[rows, cols].copy()
+        out[~inside] = BOUNDARY
+        return out
+
+    def obstacle_distance(
+        self, xy: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Distance from each point to the nearest occupied cell (as a square), and the unit
+        vector pointing from that obstacle to the point (zero when the point is inside one).
+
+        Exact to the square of the nearest obstacle of the point's cell and its 8 neighbours.
+        """
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        n = p.shape[0]
+        if n == 0 or not self.occupied.any():
+            return np.full(n, np.inf), np.zeros((n, 2))
+        rows, cols = self.cell_of(p)
+        lo = self._nearest[rows * self.cells.shape[1] + cols]  # (n, 9, 2)
+        res = self.resolution_m
+        q = np.minimum(np.maximum(p[:, None, :], lo), lo + res)
+        v = p[:, None, :] - q
+        d2 = v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]
+        k = np.argmin(d2, axis=1)
+        ar = np.arange(n)
+        vec = v[ar, k]
+        dist = np.sqrt(d2[ar, k])
+        safe = np.where(dist > 0, dist, 1.0)
+        unit = np.where(dist[:, None] > 0, vec / safe[:, None], 0.0)
+        return dist, unit
+
+    def boundary_distance(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Distance to the environment boundary (the inner edge of the outer wall ring)."""
+        p = np.asarray(xy, dtype=float).reshape(-1, 2)
+        r = self.resolution_m
+        return np.minimum.reduce(
+            [p[:, 0] - r, self.width_m - r - p[:, 0], p[:, 1] - r, self.height_m - r - p[:, 1]]
+        )
+
+    def free_cells(self) -> NDArray[np.int64]:
+        """(k, 2) array of (row, col) of free cells."""
+        return np.argwhere(~self.occupied)

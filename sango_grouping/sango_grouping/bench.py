@@ -46,7 +46,9 @@ def bench_grouping(
     Returns {"rows": [{"n", "sango_us", "sklearn_us", "speedup", "same_partition"}, ...]}
     with speedup = sklearn_us / sango_us.
     """
-    # threadpoolctl comes with scikit-learn, which only the benchmark and the reference need.
+    # Imported here as only the benchmark and the reference need them; sklearn first, so that
+    # threadpoolctl sees the OpenMP runtime it loads.
+    import sklearn.cluster  # noqa: F401
     from threadpoolctl import threadpool_limits
 
     with threadpool_limits(limits=1):

@@ -89,14 +89,13 @@ def _check_inputs(points: ArrayLike, eps: float, min_samples: int) -> NDArray[np
 def _dense_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:
     # Squared distances summed dimension by dimension, compared with eps**2: the same arithmetic
     # as scikit-learn's k-d tree, so points exactly eps apart are neighbours in both.
-    d2: NDArray[np.float64] | None = None
-    for col in pts.T:
+    first, *rest = pts.T
+    d2 = np.subtract.outer(first, first)
+    d2 *= d2
+    for col in rest:
         diff = np.subtract.outer(col, col)
         diff *= diff
-        if d2 is None:
-            d2 = diff
-        else:
-            d2 += diff
+        d2 += diff
     src, dst = np.nonzero(d2 <= eps * eps)
     # The diagonal is in: each point counts itself, as in sklearn.
     return src, dst, np.bincount(src, minlength=pts.shape[0])

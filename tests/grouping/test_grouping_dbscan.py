@@ -33,7 +33,9 @@ MIN_SAMPLES = st.integers(1, 6)
 @pytest.fixture(autouse=True, scope="module")
 def _single_threaded_sklearn() -> Iterator[None]:
     # sklearn's brute-force neighbours (n <= 11) start OpenMP threads, which takes tens of ms
-    # per call when the two cores are busy; one thread keeps these tests quick.
+    # per call when the two cores are busy; one thread keeps these tests quick. sklearn is
+    # imported first so that its OpenMP runtime is loaded and seen by threadpoolctl.
+    importlib.import_module("sklearn.cluster")
     with threadpool_limits(limits=1):
         yield
 
@@ -301,3 +303,18 @@ def test_core_modules_import_without_rclpy_or_sklearn():
     )
     env = os.environ | {"PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     subprocess.run([sys.executable, "-c", code], check=True, env=env, timeout=60)
+
+
+def test_package_exports():
+    package = importlib.import_module("sango_grouping")
+    assert set(package.__all__) == {
+        "dbscan",
+        "dbscan_sklearn",
+        "GroupingConfig",
+        "Group",
+        "GroupTracker",
+        "GroupingError",
+        "point_in_group_space",
+    }
+    assert package.dbscan is dbscan and package.dbscan_sklearn is dbscan_sklearn
+    assert package.GroupingError is GroupingError and issubclass(GroupingError, ValueError)

@@ -67,8 +67,16 @@ def test_degenerate_hulls_are_the_distinct_points_in_line_order(points, expected
 def test_hull_is_convex_and_contains_every_point(points):
     hull = convex_hull(points)
     assert {tuple(v) for v in hull.tolist()} <= set(points)
-    if len(hull) >= 3:
-        assert all(cross(hull[i - 2], hull[i - 1], hull[i]) > 0 for i in range(len(hull)))
+    # The turn at every vertex, wrapping around.
+    turns = [cross(hull[i - 2], hull[i - 1], hull[i]) for i in range(len(hull))]
+    if len(hull) < 3:
+        turns = []
+    if any(turns):
+        assert all(t > 0 for t in turns), "a polygon: strictly convex, counter-clockwise"
+    else:
+        assert not any(turns), "degenerate: the distinct points, all on one line"
+        assert len(hull) == len(set(points))
+        np.testing.assert_array_equal(hull, sorted(set(points)))
     for p in points:
         assert distance_to_hull(p, hull) <= 1e-12
 

@@ -1,0 +1,93 @@
+"""The sango CLI: determinism of eval JSON, errors as one line with exit status 2."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from PIL import Image
+
+SANGO = [sys.executable, "-m", "sango_policy.cli.main"]
+
+
+def sango(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    return subprocess.run([*SANGO, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_scenarios_lists_every_contract_name() -> None:
+    out = sango("scenarios").stdout
+    for name in ("mosang-simple", "cog-complex", "world-3", "env-1", "env-2", "env-3"):
+        assert name in out
+
+
+def test_eval_json_is_deterministic(tmp_path) -> None:
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    traj = tmp_path / "t.jsonl"
+    for out in (a, b):
+        r = sango("eval", "--scenario", "cog-simple", "--episodes", "2", "--seed", "3",
+                  "--policy", "greedy", "--json", str(out), "--trajectories", str(traj))  # fmt: skip
+        assert r.returncode == 0, r.stderr
+    ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
+    assert ja == jb
+    assert ja["episodes"] == 2 and ja["policy"] == "greedy"
+    assert all(isinstance(v, float) for v in ja["metrics"].values())
+    rows = [json.loads(line) for line in traj.read_text().splitlines()]
+    assert rows[-1]["outcome"] in ("goal", "timeout")
+    assert {"episode", "t", "agent", "people", "groups", "collision"} <= set(rows[0])
+
+
+def test_render_writes_gif(tmp_path) -> None:
+    out = tmp_path / "ep.gif"
+    r = sango("render", "--scenario", "cog-simple", "--policy", "random", "--max-steps", "5",
+              "--out", str(out))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert out.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("kind", ["missing", "corrupt", "all-wall"])
+def test_bad_blueprint_one_line_exit_2(tmp_path, kind) -> None:
+    p = tmp_path / "bp.png"
+    if kind == "corrupt":
+        p.write_bytes(b"\x89PNG garbage")
+    elif kind == "all-wall":
+        Image.fromarray(np.zeros((50, 50), dtype=np.uint8)).save(p)
+    r = sango("render", "--blueprint", str(p), "--out", str(tmp_path / "x.gif"))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and str(p) in lines[0]
+
+
+def test_unknown_scenario_lists_valid_ones() -> None:
+    r = sango("eval", "--scenario", "nope", "--policy", "greedy")
+    assert r.returncode == 2 and "cog-complex" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bad_model_file(tmp_path) -> None:
+    p = tmp_path / "m.zip"
+    p.write_text("not a zip")
+    r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", str(p))
+    assert r.returncode == 2 and str(p) in r.stderr and r.stderr.startswith("error:")
+
+
+def test_bad_yaml_names_parameter(tmp_path) -> None:
+    y = tmp_path / "c.yaml"
+    y.write_text("people:\n  n_dynamic: -3\n")
+    r = sango("eval", "--scenario", "cog-simple", "--policy", "greedy", "--config", str(y))
+    assert r.returncode == 2 and "people.n_dynamic" in r.stderr
+
+
+def test_model_space_mismatch(tmp_path) -> None:
+    """A without-grouping model in a grouping env names the file and the mismatch."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from sango_policy.env import SangoEnv
+
+    torch.set_num_threads(1)
+    env = SangoEnv(scenario="cog-simple", grouping=False)
+    model = PPO("MultiInputPolicy", env, n_steps=16, batch_size=16, policy_kwargs={"net_arch": [8]})
+    path = tmp_path / "nog.zip"
+    model.save(path)
+    r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", str(path))
+    assert r.returncode == 2 and "nog.zip" in r.stderr and "grouping" in r.stderr

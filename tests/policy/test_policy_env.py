@@ -1,0 +1,76 @@
+"""The Gymnasium bridge: checkers, spaces, determinism, reward terms in info."""
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import sango_policy  # noqa: F401  (registers the ids)
+from sango_policy.env import SangoEnv
+
+
+@pytest.mark.parametrize("env_id,scenario,grouping", [
+    ("sango/COG-v0", "cog-simple", True), ("sango/MOSANG-v0", "env-1", False),
+])  # fmt: skip
+def test_checkers_pass_without_warnings(env_id, scenario, grouping) -> None:
+    env = gym.make(env_id, scenario=scenario, grouping=grouping).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=True)
+        sb3_check_env(env, warn=True)
+    assert ("groups" in env.observation_space.spaces) == grouping
+
+
+def test_default_scenarios_and_registration() -> None:
+    assert gym.make("sango/COG-v0").unwrapped.scenario_names == ("cog-complex",)
+    assert gym.make("sango/MOSANG-v0").unwrapped.scenario_names == ("mosang-complex",)
+
+
+def test_same_seed_identical_rollout() -> None:
+    def roll(seed: int) -> list:
+        env = SangoEnv(scenario="cog-simple")
+        obs, _ = env.reset(seed=seed)
+        out = [np.concatenate([v for v in obs.values()])]
+        rng = np.random.default_rng(0)
+        for _ in range(40):
+            obs, r, te, tr, info = env.step(int(rng.integers(9)))
+            out.append(np.concatenate([*obs.values(), [r]]))
+            if te or tr:
+                break
+        return out
+
+    a, b, c = roll(5), roll(5), roll(6)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b))
+    assert not all(np.array_equal(x, y) for x, y in zip(a, c))
+
+
+def test_reward_terms_reported_and_sum_to_reward() -> None:
+    env = SangoEnv(scenario="cog-medium")
+    env.reset(seed=1)
+    for a in range(9):
+        obs, r, te, tr, info = env.step(a)
+        terms = info["reward_terms"]
+        assert set(terms) >= {"collision_person", "collision_core", "person_proximity",
+                              "group_proximity", "progress", "goal", "timeout", "step"}  # fmt: skip
+        assert sum(terms.values()) == pytest.approx(r)
+        assert terms["step"] == -1.0
+        assert all(env.observation_space[k].contains(v) for k, v in obs.items())
+
+
+def test_truncated_at_horizon_terminated_at_goal() -> None:
+    env = SangoEnv(scenario="cog-simple")
+    env.reset(seed=0)
+    w = env.world
+    tau = w.sim.config.tau
+    for t in range(tau):
+        _, _, te, tr, info = env.step(8)
+        if t < tau - 1:
+            assert not tr
+    assert tr and not te and "episode_metrics" in info
+    env.reset(seed=0)
+    env.world.sim.agent_xy = env.world.sim.goal_xy + np.array([0.0, 1.0])
+    _, r, te, tr, _ = env.step(1)  # down onto the goal
+    assert te and not tr and r > 2000

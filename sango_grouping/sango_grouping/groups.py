@@ -67,12 +67,14 @@ def convex_hull(xy: ArrayLike) -> NDArray[np.float64]:
     pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     if pts.shape[0] == 0:
         return np.empty((0, 2))
-    distinct = np.unique(pts, axis=0)  # sorted by x, then y
+    # Sorted by x, then y, duplicates merged (a Python set: far cheaper than np.unique for the
+    # handful of members a group has).
+    as_tuples = sorted({(float(x), float(y)) for x, y in pts.tolist()})
+    distinct = np.array(as_tuples, dtype=np.float64).reshape(-1, 2)
     if distinct.shape[0] <= 2:
         return distinct
     # Andrew's monotone chain over the sorted points: lower half left to right, upper half
     # right to left, dropping every point that does not make a strict left turn.
-    as_tuples = [(float(x), float(y)) for x, y in distinct]
     lower = _left_turn_chain(as_tuples)
     upper = _left_turn_chain(as_tuples[::-1])
     ring = lower[:-1] + upper[:-1]
@@ -177,24 +179,33 @@ def point_in_group_space(xy: ArrayLike, group: Group, margin_m: float = 0.0) -> 
 def distance_to_hull(xy: ArrayLike, hull: ArrayLike) -> float:
     """Distance (m) from `xy` to a convex polygon, 0 inside; for a degenerate hull (point,
     segment, collinear points) the distance to those points' span. Infinite for no vertices."""
-    p = np.asarray(xy, dtype=np.float64)
-    verts = np.asarray(hull, dtype=np.float64).reshape(-1, 2)
-    if verts.shape[0] == 0:
+    px, py = (float(v) for v in np.asarray(xy, dtype=np.float64).reshape(2))
+    verts = np.asarray(hull, dtype=np.float64).reshape(-1, 2).tolist()
+    k = len(verts)
+    if k == 0:
         return math.inf
-    if verts.shape[0] == 1:
-        return float(np.hypot(*(p - verts[0])))
-    start = verts
-    edge = np.roll(verts, -1, axis=0) - verts
-    to_p = p - start
-    cross = edge[:, 0] * to_p[:, 1] - edge[:, 1] * to_p[:, 0]
-    if _doubled_area(verts) != 0.0 and ((cross >= 0).all() or (cross <= 0).all()):
+    if k == 1:
+        return math.hypot(px - verts[0][0], py - verts[0][1])
+    # Plain Python: a group hull has a handful of vertices, where numpy's per-call cost dominates.
+    best = math.inf
+    pos = neg = 0
+    area2 = 0.0
+    for i in range(k):
+        ax, ay = verts[i]
+        bx, by = verts[(i + 1) % k]
+        ex, ey = bx - ax, by - ay
+        tx, ty = px - ax, py - ay
+        cross = ex * ty - ey * tx
+        pos += cross >= 0
+        neg += cross <= 0
+        area2 += ax * by - bx * ay
+        length2 = ex * ex + ey * ey
+        along = (tx * ex + ty * ey) / length2 if length2 > 0 else 0.0
+        along = min(1.0, max(0.0, along))
+        best = min(best, math.hypot(tx - along * ex, ty - along * ey))
+    if area2 != 0.0 and (pos == k or neg == k):
         return 0.0
-    length2 = (edge * edge).sum(axis=1)
-    along = np.divide(
-        (to_p * edge).sum(axis=1), length2, out=np.zeros_like(length2), where=length2 > 0
-    )
-    nearest = start + np.clip(along, 0.0, 1.0)[:, None] * edge
-    return float(np.hypot(*(p - nearest).T).min())
+    return best
 
 
 def _doubled_area(verts: NDArray[np.float64]) -> float:

@@ -78,7 +78,10 @@ class GroupTracker:
         agent = np.asarray(agent_xy, dtype=np.float64)
         if agent.shape != (2,) or not np.isfinite(agent).all():
             raise GroupingError(f"agent_xy must be a finite (2,) point, got {agent_xy!r}")
-        t = float(t_s)
+        try:
+            t = float(t_s)
+        except (TypeError, ValueError) as exc:
+            raise GroupingError(f"t_s must be a number, got {t_s!r}") from exc
         if not math.isfinite(t):
             raise GroupingError(f"t_s must be finite, got {t_s!r}")
         if self._last_t_s is not None and t < self._last_t_s:

@@ -39,9 +39,7 @@ def to_cloud(rows: NDArray, header: Header) -> PointCloud2:
             PointField(name=name, offset=offset, datatype=_FROM_NUMPY[sub.str[1:]], count=1)
         )
     data = np.ascontiguousarray(rows).astype(dt.newbyteorder("<"), copy=False)
-    finite = all(
-        np.isfinite(rows[n]).all() for n in dt.names if dt.fields[n][0].kind == "f"
-    )
+    finite = all(np.isfinite(rows[n]).all() for n in dt.names if dt.fields[n][0].kind == "f")
     return PointCloud2(
         header=header,
         height=1,
@@ -91,4 +89,3 @@ def from_cloud(msg: PointCloud2, required: dict[str, str], what: str) -> NDArray
         for name in names:
             out[name] = raw[name]
     return out
-

@@ -39,7 +39,7 @@ class ScanData:
 
 def f32_decimal(x: float) -> float:
     """The shortest decimal that rounds to float32 ``x`` (so 0.1 comes back as 0.1)."""
-    return float(repr(np.float32(x)))
+    return float(str(np.float32(x)))
 
 
 def scan_to_msg(

@@ -8,6 +8,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
 from sango_sim.scenarios import get_scenario
 from sango_sim.simulator import Simulator
 

@@ -7,6 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+
 from sango_sim.actions import N_ACTIONS
 from sango_sim.scenarios import get_scenario
 

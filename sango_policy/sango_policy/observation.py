@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+
 from sango_sim.params import param, validate_fields
 
 

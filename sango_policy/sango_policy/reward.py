@@ -14,6 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import NDArray
+
 from sango_sim.params import param, validate_fields
 
 

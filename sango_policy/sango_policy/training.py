@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
 from sango_sim.params import param, validate_fields
 
 from .errors import PolicyError

@@ -10,11 +10,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+from sango_grouping import Group, GroupingConfig, GroupTracker
 from sango_grouping.groups import distance_to_hull
 from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator, StepInfo
-
-from sango_grouping import Group, GroupingConfig, GroupTracker
 
 from .metrics import EpisodeStats
 from .observation import (

@@ -40,9 +40,10 @@ def _mosang(
     n_dynamic: int,
     groups: bool = True,
     min_start_goal_m: float = 8.0,
-    tau: int = 300,
+    tau: int = 200,
 ) -> SimConfig:
-    people = PeopleConfig(n_dynamic=n_dynamic, plan_cell_m=0.5, substep_s=0.3)
+    # The robot moves 5 cells (0.5 m) per king move every 0.5 s: 1 m/s like a walking person.
+    people = PeopleConfig(n_dynamic=n_dynamic, plan_cell_m=0.5, substep_s=0.25)
     if not groups:
         people = override(people, {"walking_group_fraction": 0.0, "standing_group_fraction": 0.0})
     return SimConfig(
@@ -54,11 +55,11 @@ def _mosang(
             dilation_cells=2,
         ),
         agent=AgentConfig(
-            step_cells=3, min_start_goal_m=min_start_goal_m, goal_tolerance_m=0.35, clearance_m=0.3
+            step_cells=5, min_start_goal_m=min_start_goal_m, goal_tolerance_m=0.5, clearance_m=0.3
         ),
         people=people,
         lidar=LidarConfig(),
-        dt_s=0.3,
+        dt_s=0.5,
         tau=tau,
     )
 
@@ -93,17 +94,17 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario(
             "world-1",
             "example world 1: open hall with pillars, 40 x 30 m, 75 people",
-            _mosang("world-1", 1.0, 75, min_start_goal_m=15.0, tau=500),
+            _mosang("world-1", 1.0, 75, min_start_goal_m=15.0, tau=300),
         ),
         Scenario(
             "world-2",
             "example world 2: four rooms with doors, 40 x 30 m, 30 people",
-            _mosang("world-2", 1.0, 30, min_start_goal_m=15.0, tau=500),
+            _mosang("world-2", 1.0, 30, min_start_goal_m=15.0, tau=300),
         ),
         Scenario(
             "world-3",
             "example world 3: corridors around blocks, 40 x 30 m, 10 people",
-            _mosang("world-3", 1.0, 10, min_start_goal_m=15.0, tau=500),
+            _mosang("world-3", 1.0, 10, min_start_goal_m=15.0, tau=300),
         ),
         Scenario(
             "env-1",
@@ -118,7 +119,7 @@ SCENARIOS: dict[str, Scenario] = {
         Scenario(
             "env-3",
             "evaluation env 3: world-3 at grid scale 0.7 (28 x 21 m), 30 people",
-            _mosang("world-3", 0.7, 30, tau=400),
+            _mosang("world-3", 0.7, 30, tau=250),
         ),
     )
 }

@@ -14,10 +14,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
+
 from sango_grouping.bench import bench_grouping, crowd_points, same_partition
 from sango_grouping.config import GroupingError
 from sango_grouping.dbscan import dbscan, dbscan_sklearn
-from threadpoolctl import threadpool_limits
 
 # `sango_grouping.dbscan` is the function once the package is imported; this is the module.
 dbscan_module = importlib.import_module("sango_grouping.dbscan")

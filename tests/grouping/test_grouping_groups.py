@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from sango_grouping.config import GroupingError
 from sango_grouping.groups import (
     Group,
@@ -66,17 +67,15 @@ def test_degenerate_hulls_are_the_distinct_points_in_line_order(points, expected
 )
 def test_hull_is_convex_and_contains_every_point(points):
     hull = convex_hull(points)
-    assert {tuple(v) for v in hull.tolist()} <= set(points)
-    # The turn at every vertex, wrapping around.
-    turns = [cross(hull[i - 2], hull[i - 1], hull[i]) for i in range(len(hull))]
-    if len(hull) < 3:
-        turns = []
-    if any(turns):
-        assert all(t > 0 for t in turns), "a polygon: strictly convex, counter-clockwise"
+    distinct = sorted(set(points))
+    # Quarter-metre coordinates: these cross products are exact.
+    collinear = all(cross(distinct[0], distinct[-1], p) == 0 for p in distinct)
+    if collinear:
+        np.testing.assert_array_equal(hull, np.array(distinct))
     else:
-        assert not any(turns), "degenerate: the distinct points, all on one line"
-        assert len(hull) == len(set(points))
-        np.testing.assert_array_equal(hull, sorted(set(points)))
+        assert {tuple(v) for v in hull.tolist()} <= set(points)
+        turns = [cross(hull[i - 2], hull[i - 1], hull[i]) for i in range(len(hull))]
+        assert len(hull) >= 3 and all(t > 0 for t in turns), "strictly convex, anticlockwise"
     for p in points:
         assert distance_to_hull(p, hull) <= 1e-12
 

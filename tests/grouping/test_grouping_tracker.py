@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from sango_grouping.config import GroupingConfig, GroupingError
 from sango_grouping.tracker import GroupTracker
 

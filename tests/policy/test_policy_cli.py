@@ -25,8 +25,21 @@ def test_eval_json_is_deterministic(tmp_path) -> None:
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     traj = tmp_path / "t.jsonl"
     for out in (a, b):
-        r = sango("eval", "--scenario", "cog-simple", "--episodes", "2", "--seed", "3",
-                  "--policy", "greedy", "--json", str(out), "--trajectories", str(traj))  # fmt: skip
+        r = sango(
+            "eval",
+            "--scenario",
+            "cog-simple",
+            "--episodes",
+            "2",
+            "--seed",
+            "3",
+            "--policy",
+            "greedy",
+            "--json",
+            str(out),
+            "--trajectories",
+            str(traj),
+        )
         assert r.returncode == 0, r.stderr
     ja, jb = json.loads(a.read_text()), json.loads(b.read_text())
     assert ja == jb
@@ -39,8 +52,17 @@ def test_eval_json_is_deterministic(tmp_path) -> None:
 
 def test_render_writes_gif(tmp_path) -> None:
     out = tmp_path / "ep.gif"
-    r = sango("render", "--scenario", "cog-simple", "--policy", "random", "--max-steps", "5",
-              "--out", str(out))  # fmt: skip
+    r = sango(
+        "render",
+        "--scenario",
+        "cog-simple",
+        "--policy",
+        "random",
+        "--max-steps",
+        "5",
+        "--out",
+        str(out),
+    )
     assert r.returncode == 0, r.stderr
     assert out.stat().st_size > 1000
 
@@ -86,7 +108,9 @@ def test_model_space_mismatch(tmp_path) -> None:
 
     torch.set_num_threads(1)
     env = SangoEnv(scenario="cog-simple", grouping=False)
-    model = PPO("MultiInputPolicy", env, n_steps=16, batch_size=16, policy_kwargs={"net_arch": [8]})
+    model = PPO(
+        "MultiInputPolicy", env, n_steps=16, batch_size=16, policy_kwargs={"net_arch": [8]}
+    )
     path = tmp_path / "nog.zip"
     model.save(path)
     r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", str(path))

@@ -12,9 +12,13 @@ import sango_policy  # noqa: F401  (registers the ids)
 from sango_policy.env import SangoEnv
 
 
-@pytest.mark.parametrize("env_id,scenario,grouping", [
-    ("sango/COG-v0", "cog-simple", True), ("sango/MOSANG-v0", "env-1", False),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "env_id,scenario,grouping",
+    [
+        ("sango/COG-v0", "cog-simple", True),
+        ("sango/MOSANG-v0", "env-1", False),
+    ],
+)
 def test_checkers_pass_without_warnings(env_id, scenario, grouping) -> None:
     env = gym.make(env_id, scenario=scenario, grouping=grouping).unwrapped
     with warnings.catch_warnings():
@@ -36,7 +40,7 @@ def test_same_seed_identical_rollout() -> None:
         out = [np.concatenate([v for v in obs.values()])]
         rng = np.random.default_rng(0)
         for _ in range(40):
-            obs, r, te, tr, info = env.step(int(rng.integers(9)))
+            obs, r, te, tr, _info = env.step(int(rng.integers(9)))
             out.append(np.concatenate([*obs.values(), [r]]))
             if te or tr:
                 break
@@ -51,10 +55,18 @@ def test_reward_terms_reported_and_sum_to_reward() -> None:
     env = SangoEnv(scenario="cog-medium")
     env.reset(seed=1)
     for a in range(9):
-        obs, r, te, tr, info = env.step(a)
+        obs, r, _te, _tr, info = env.step(a)
         terms = info["reward_terms"]
-        assert set(terms) >= {"collision_person", "collision_core", "person_proximity",
-                              "group_proximity", "progress", "goal", "timeout", "step"}  # fmt: skip
+        assert set(terms) >= {
+            "collision_person",
+            "collision_core",
+            "person_proximity",
+            "group_proximity",
+            "progress",
+            "goal",
+            "timeout",
+            "step",
+        }
         assert sum(terms.values()) == pytest.approx(r)
         assert terms["step"] == -1.0
         assert all(env.observation_space[k].contains(v) for k, v in obs.items())

@@ -14,13 +14,21 @@ CFG = RewardConfig()
 
 def terms(d, core=None, boundary=None, grouping=True, **kw):
     d = np.asarray(d, dtype=float)
-    base = dict(contact_m=0.6, blocked="none", boundary_dist_m=5.0, dist_to_goal_m=10.0,
-                prev_dist_to_goal_m=10.0, reached_goal=False, timeout=False)  # fmt: skip
+    base = dict(
+        contact_m=0.6,
+        blocked="none",
+        boundary_dist_m=5.0,
+        dist_to_goal_m=10.0,
+        prev_dist_to_goal_m=10.0,
+        reached_goal=False,
+        timeout=False,
+    )
     base.update(kw)
     core = np.zeros(len(d), bool) if core is None else np.asarray(core, dtype=bool)
     boundary = np.zeros(len(d), bool) if boundary is None else np.asarray(boundary, dtype=bool)
-    return compute_reward(CFG, people_dist_m=d, core_mask=core, boundary_mask=boundary,
-                          grouping=grouping, **base)  # fmt: skip
+    return compute_reward(
+        CFG, people_dist_m=d, core_mask=core, boundary_mask=boundary, grouping=grouping, **base
+    )
 
 
 def test_collisions() -> None:

@@ -7,8 +7,9 @@ from sango_policy.training import TrainConfig, train
 
 
 def test_train_resume_and_plot(tmp_path) -> None:
-    cfg = TrainConfig(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,),
-                      checkpoint_every=128)  # fmt: skip
+    cfg = TrainConfig(
+        n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,), checkpoint_every=128
+    )
     out = tmp_path / "run"
     train(("cog-simple",), True, 256, 0, out, cfg, progress=False)
     assert (out / "model.zip").is_file() and (out / "checkpoint.zip").is_file()

@@ -42,8 +42,10 @@ def test_astar_matches_dijkstra_with_noisy_costs() -> None:
         return
 
     def cost_of(p: list[tuple[int, int]]) -> float:
-        return sum(math.hypot(b[0] - a[0], b[1] - a[1]) * 0.5 * (cost[a] + cost[b])
-                   for a, b in zip(p, p[1:]))  # fmt: skip
+        return sum(
+            math.hypot(b[0] - a[0], b[1] - a[1]) * 0.5 * (cost[a] + cost[b])
+            for a, b in zip(p, p[1:])
+        )
 
     assert cost_of(path) == pytest.approx(field.dist[0, 0], rel=1e-9)
     assert cost_of(field.path((0, 0))) == pytest.approx(field.dist[0, 0], rel=1e-9)

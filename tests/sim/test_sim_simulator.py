@@ -19,8 +19,17 @@ def cog(**people) -> Simulator:
 
 
 def test_king_moves_in_paper_order() -> None:
-    assert KING_MOVES.tolist() == [[0, 1], [0, -1], [-1, 0], [1, 0], [1, 1], [-1, 1], [1, -1],
-                                   [-1, -1], [0, 0]]  # fmt: skip
+    assert KING_MOVES.tolist() == [
+        [0, 1],
+        [0, -1],
+        [-1, 0],
+        [1, 0],
+        [1, 1],
+        [-1, 1],
+        [1, -1],
+        [-1, -1],
+        [0, 0],
+    ]
     assert action_towards(1.0, 1.0) == 4 and action_towards(-1.0, 0.0) == 2
     with pytest.raises(ValueError, match="action"):
         move_delta(9)
@@ -45,7 +54,7 @@ def test_moves_and_blocked_moves() -> None:
 
 def test_dynamic_collision_is_reported_and_does_not_end_episode() -> None:
     sim = cog(n_dynamic=3)
-    sim.crowd.pos[0] = sim.agent_xy + [0.2, 0.0]
+    sim.crowd.pos[0] = [*sim.agent_xy, 0.2, 0.0]
     sim.crowd.standing[0] = True
     info = sim.step(STAY)
     assert info.collision == "dynamic" and 0 in info.collided_people.tolist()
@@ -68,8 +77,14 @@ def test_people_never_inside_walls(model) -> None:
 
 def test_orca_people_keep_separation() -> None:
     cfg = get_scenario("env-1").config
-    people = replace(cfg.people, weight_astar=0.0, weight_sfm=0.0, weight_orca=1.0,
-                     walking_group_fraction=0.0, standing_group_fraction=0.0)  # fmt: skip
+    people = replace(
+        cfg.people,
+        weight_astar=0.0,
+        weight_sfm=0.0,
+        weight_orca=1.0,
+        walking_group_fraction=0.0,
+        standing_group_fraction=0.0,
+    )
     sim = Simulator(replace(cfg, people=people), seed=2)
     assert (sim.crowd.model == ORCA).all()
     closest = np.inf
@@ -90,8 +105,14 @@ def test_orca_people_keep_separation() -> None:
 
 def test_walking_groups_stay_together_and_respawn() -> None:
     cfg = get_scenario("cog-simple").config
-    people = replace(cfg.people, n_dynamic=12, walking_group_fraction=1.0,
-                     standing_group_fraction=0.0, group_size_min=3, group_size_max=3)  # fmt: skip
+    people = replace(
+        cfg.people,
+        n_dynamic=12,
+        walking_group_fraction=1.0,
+        standing_group_fraction=0.0,
+        group_size_min=3,
+        group_size_max=3,
+    )
     sim = Simulator(replace(cfg, people=people, tau=10_000), seed=5)
     assert len(sim.crowd.groups) == 4
     spread = []
@@ -153,9 +174,14 @@ def test_too_many_people() -> None:
         Simulator(replace(cfg, people=replace(cfg.people, n_dynamic=2000)), seed=0)
 
 
-@pytest.mark.parametrize("kw,match", [({"radius_m": 0.0}, "people.radius_m"),
-                                      ({"speed_min_mps": -1.0}, "people.speed_min_mps"),
-                                      ({"speed_min_mps": 2.0}, "speed_min_mps must be <=")])  # fmt: skip
+@pytest.mark.parametrize(
+    "kw,match",
+    [
+        ({"radius_m": 0.0}, "people.radius_m"),
+        ({"speed_min_mps": -1.0}, "people.speed_min_mps"),
+        ({"speed_min_mps": 2.0}, "speed_min_mps must be <="),
+    ],
+)
 def test_bad_people_parameters(kw, match) -> None:
     with pytest.raises(ConfigError, match=match):
         replace(PeopleConfig(), **kw)

@@ -12,8 +12,14 @@ from sango_sim.worlds import BOUNDARY, FREE, STATIC, WALL, GridMap
 from sango_sim.worlds.blueprint import blueprint_to_cells, load_blueprint
 from sango_sim.worlds.cog import build_cog_cells
 
-BASE = WorldConfig(kind="mosang", blueprint="x.png", resolution_m=0.1, dilation_cells=0,
-                   min_wall_area_cells=0, min_free_area_m2=0.0)  # fmt: skip
+BASE = WorldConfig(
+    kind="mosang",
+    blueprint="x.png",
+    resolution_m=0.1,
+    dilation_cells=0,
+    min_wall_area_cells=0,
+    min_free_area_m2=0.0,
+)
 
 
 def img(rows: list[str]) -> np.ndarray:
@@ -68,9 +74,14 @@ def test_no_free_region_large_enough() -> None:
         blueprint_to_cells(img(["...", "..."]), replace(BASE, min_free_area_m2=5.0))
 
 
-@pytest.mark.parametrize("content,match", [
-    (None, "not found"), (b"this is not an image", "not an image"), ("truncated", "corrupt"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "content,match",
+    [
+        (None, "not found"),
+        (b"this is not an image", "not an image"),
+        ("truncated", "corrupt"),
+    ],
+)
 def test_bad_blueprint_files(tmp_path, content, match) -> None:
     p = tmp_path / "bp.png"
     if content == "truncated":
@@ -109,8 +120,10 @@ def test_cog_too_many_obstacles() -> None:
         build_cog_cells(cfg, np.random.default_rng(0))
 
 
-@pytest.mark.parametrize("field,value", [("grid_scale", 0.0), ("resolution_m", -1.0),
-                                         ("dilation_cells", -1), ("kind", "maze")])  # fmt: skip
+@pytest.mark.parametrize(
+    "field,value",
+    [("grid_scale", 0.0), ("resolution_m", -1.0), ("dilation_cells", -1), ("kind", "maze")],
+)
 def test_bad_world_parameters_name_the_field(field, value) -> None:
     with pytest.raises(ConfigError, match=f"world.{field}"):
         replace(WorldConfig(), **{field: value})

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.planning.plan_grid import PlanGrid
 from sango_sim.simulator import Simulator

@@ -283,8 +283,8 @@ class Crowd:
         slot = lp + self._slot[:, 0:1] * heading + self._slot[:, 1:2] * side
         to = slot - self.pos[fol]
         d = np.hypot(to[:, 0], to[:, 1])
-        # line of sight to the leader: 6 samples on the segment keep a person's clearance
-        ts = np.linspace(0.0, 1.0, 6)[None, :, None]
+        # line of sight to the leader: 3 inner samples on the segment keep most of a radius
+        ts = np.array([0.25, 0.5, 0.75])[None, :, None]
         seg = self.pos[fol][:, None, :] + ts * (lp - self.pos[fol])[:, None, :]
         clear, _ = self.grid.obstacle_distance(seg.reshape(-1, 2))
         los = (clear.reshape(len(fol), -1) >= self.radius_m * 0.9).all(axis=1) & (d < 4.0)
@@ -293,31 +293,39 @@ class Crowd:
         v_des[fol] = np.where(los[:, None], v_slot, v_des[fol] * 1.2)
 
     def _move(self, vel: NDArray[np.float64], h: float) -> None:
-        """Integrate, sliding along walls; a person never ends closer than its radius."""
+        """Integrate, sliding along walls; a person never ends closer than its radius.
+
+        The full move, its x-only and its y-only variants are checked in one batched lookup;
+        the first that keeps the radius clear wins, else the person stays put.
+        """
         p0 = self.pos
+        n = self.n
         r = self.radius_m
         p1 = p0 + vel * h
-        d, u = self.grid.obstacle_distance(p1)
-        bad = d < r
-        if bad.any():
-            b = np.nonzero(bad)[0]
-            px = p0[b].copy()
-            px[:, 0] = p1[b, 0]
-            dx, ux = self.grid.obstacle_distance(px)
-            py = p0[b].copy()
-            py[:, 1] = p1[b, 1]
-            dy, uy = self.grid.obstacle_distance(py)
-            okx = (dx >= r)[:, None]
-            oky = (dy >= r)[:, None]
-            p1[b] = np.where(okx, px, np.where(oky, py, p0[b]))
+        px = p0.copy()
+        px[:, 0] = p1[:, 0]
+        py = p0.copy()
+        py[:, 1] = p1[:, 1]
+        d, u = self.grid.obstacle_distance(np.concatenate([p1, px, py]))
+        d1, dx, dy = d[:n], d[n : 2 * n], d[2 * n :]
+        ok1 = d1 >= r
+        okx = ~ok1 & (dx >= r)
+        oky = ~ok1 & ~okx & (dy >= r)
+        stay = ~(ok1 | okx | oky)
+        new = np.where(
+            ok1[:, None], p1, np.where(okx[:, None], px, np.where(oky[:, None], py, p0))
+        )
+        which = np.where(ok1, 0, np.where(okx, 1, 2)) * n + np.arange(n)
+        dist = d[which]
+        unit = u[which]
+        if stay.any():
             if self._wall is None:
                 self._wall = self.grid.obstacle_distance(p0)
-            d0, u0 = self._wall
-            d[b] = np.where(okx[:, 0], dx, np.where(oky[:, 0], dy, d0[b]))
-            u[b] = np.where(okx, ux, np.where(oky, uy, u0[b]))
-        self.vel = (p1 - p0) / h
-        self.pos = p1
-        self._wall = (d, u)
+            dist[stay] = self._wall[0][stay]
+            unit[stay] = self._wall[1][stay]
+        self.vel = (new - p0) / h
+        self.pos = new
+        self._wall = (dist, unit)
 
     # ----------------------------------------------------------------- queries
     def path_of(self, i: int) -> list[tuple[int, int]]:

@@ -48,11 +48,13 @@ class OrcaCrowd:
     ) -> NDArray[np.float64]:
         """New velocities of the people in ``orca_idx`` after one ORCA step."""
         sim = self.sim
-        for i, ((x, y), (vx, vy)) in enumerate(zip(pos.tolist(), vel.tolist())):
-            sim.set_agent_position(i, (x, y))
-            sim.set_agent_velocity(i, (vx, vy))
-        for i in orca_idx.tolist():
-            sim.set_agent_pref_velocity(i, (float(v_pref[i, 0]), float(v_pref[i, 1])))
+        set_pos, set_vel = sim.set_agent_position, sim.set_agent_velocity
+        for i, p, v in zip(range(len(pos)), pos.tolist(), vel.tolist()):
+            set_pos(i, p)
+            set_vel(i, v)
+        set_pref = sim.set_agent_pref_velocity
+        for i, v in zip(orca_idx.tolist(), v_pref[orca_idx].tolist()):
+            set_pref(i, v)
         sim.do_step()
         out = np.empty((len(orca_idx), 2))
         for k, i in enumerate(orca_idx.tolist()):

@@ -46,7 +46,9 @@ def sfm_acceleration(
         d = np.maximum(np.hypot(diff[:, 0], diff[:, 1]), 1e-6)
         mag = cfg.sfm_a_people * np.exp((2 * radius_m - d) / cfg.sfm_b_people_m)
         f = (mag / d)[:, None] * diff
-        np.add.at(acc, i, f)
+        n = len(pos)
+        acc[:, 0] += np.bincount(i, weights=f[:, 0], minlength=n)
+        acc[:, 1] += np.bincount(i, weights=f[:, 1], minlength=n)
     fin = np.isfinite(wall_dist)
     if fin.any():
         mag_w = np.where(

@@ -91,17 +91,31 @@ class Lidar:
         rng = self.cfg.range_m
         origin = np.asarray(origin, dtype=float)
         people = np.asarray(people, dtype=float).reshape(-1, 2)
-        if len(people):
-            rel = people - origin
-            near = np.hypot(rel[:, 0], rel[:, 1]) < rng + people_radius_m
-            rel = rel[near]
-            if len(rel):
-                t = self.dirs @ rel.T  # (B, P) projection on each ray
-                perp2 = (rel * rel).sum(axis=1)[None, :] - t * t
-                disc = people_radius_m**2 - perp2
-                with np.errstate(invalid="ignore"):
-                    d = t - np.sqrt(disc)
-                ok = (disc >= 0) & (t + np.sqrt(np.maximum(disc, 0)) > 0)
-                d = np.where(ok, np.maximum(d, 0.0), np.inf)
-                ranges = np.minimum(ranges, d.min(axis=1))
+        if len(people) == 0:
+            return np.minimum(ranges, rng)
+        rel = people - origin
+        dist = np.hypot(rel[:, 0], rel[:, 1])
+        r = people_radius_m
+        near = dist < rng + r
+        if not near.any():
+            return np.minimum(ranges, rng)
+        ranges = ranges.copy()
+        if (dist[near] <= r).any():  # the origin is inside a person: every beam reads 0
+            return np.zeros_like(ranges)
+        rel, dist = rel[near], dist[near]
+        # Only the beams inside each person's angular half-width can hit it.
+        inc = self.angle_increment
+        n = self.cfg.n_beams
+        bearing = np.arctan2(rel[:, 1], rel[:, 0])
+        half = np.arcsin(np.minimum(1.0, r / dist))
+        k = int(np.ceil(half.max() / inc)) + 1
+        centre = np.round(bearing / inc).astype(np.int64)
+        beams = (centre[:, None] + np.arange(-k, k + 1)[None, :]) % n  # (P, 2k+1)
+        dirs = self.dirs[beams]  # (P, K, 2)
+        t = (dirs * rel[:, None, :]).sum(axis=2)
+        perp2 = (dist * dist)[:, None] - t * t
+        disc = r * r - perp2
+        ok = (disc >= 0) & (t > 0)
+        hit = np.where(ok, t - np.sqrt(np.where(ok, disc, 0.0)), np.inf)
+        np.minimum.at(ranges, beams.ravel(), hit.ravel())
         return np.minimum(ranges, rng)

@@ -1,0 +1,152 @@
+"""The policy node's observation input, from decoded topics (plain arrays, no rclpy).
+
+The Gymnasium env builds an :class:`ObservationInput` from a Simulator
+(``sango_policy.world.observation_input``); the policy node builds the same from ``map``,
+``goal_pose``, ``odom``, ``scan``, ``obstacles`` and ``groups`` here, computing what the
+topics do not carry exactly as the simulator does: the static-only scan (the same ray
+caster on the same grid), the waypoint 2 m along the static shortest path (the same flow
+field), and the people in view (centre distance <= ``view_range_m``). A test proves both
+give identical observations for the same state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sango_grouping.groups import Group
+from sango_sim.actions import KING_MOVES, STAY
+from sango_sim.config import LidarConfig
+from sango_sim.planning.flow import FlowField
+from sango_sim.sensors import Lidar
+from sango_sim.worlds.grid import FREE, GridMap
+
+from .observation import ObservationInput
+from .world import group_views
+
+WAYPOINT_LOOKAHEAD_M = 2.0
+"""As ``Simulator.waypoint``'s default."""
+
+
+@dataclass(eq=False)
+class StaticWorld:
+    """What the policy derives once per map and goal: grid, ray caster and flow field."""
+
+    cells: NDArray[np.int8]
+    resolution_m: float
+    goal_xy: NDArray[np.float64]
+    n_beams: int
+    range_m: float
+    grid: GridMap = field(init=False)
+    lidar: Lidar = field(init=False)
+    goal_field: FlowField = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.grid = GridMap(np.asarray(self.cells, dtype=np.int8), self.resolution_m)
+        self.lidar = Lidar(LidarConfig(n_beams=self.n_beams, range_m=self.range_m), self.grid)
+        r, c = self.grid.cell_of(self.goal_xy)
+        free = self.grid.cells == FREE
+        self.goal_field = FlowField(free, (int(r[0]), int(c[0])), None)
+
+    @property
+    def world_size_m(self) -> tuple[float, float]:
+        return (self.grid.width_m, self.grid.height_m)
+
+    def static_scan(self, agent_xy: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Ranges against walls and static obstacles only (``Simulator.last_static_scan``)."""
+        return self.lidar.grid_ranges(agent_xy)
+
+    def waypoint(self, agent_xy: NDArray[np.float64],
+                 lookahead_m: float = WAYPOINT_LOOKAHEAD_M) -> NDArray[np.float64]:  # fmt: skip
+        """The point ``lookahead_m`` along the static shortest path (``Simulator.waypoint``)."""
+        hops = max(1, round(lookahead_m / self.grid.resolution_m))
+        r, c = self.grid.cell_of(agent_xy)
+        nr, nc = self.goal_field.next_cells(r, c, hops)
+        p = self.grid.center_of(nr, nc)[0]
+        if math.dist(p, self.goal_xy) < self.grid.resolution_m:
+            return np.asarray(self.goal_xy, dtype=np.float64).copy()
+        return p
+
+
+def in_view(people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64],
+            view_range_m: float) -> NDArray[np.int64]:  # fmt: skip
+    """Indices of people whose centre is within ``view_range_m`` (``StepInfo.in_view``)."""
+    rel = np.asarray(people_xy, dtype=np.float64).reshape(-1, 2) - agent_xy
+    centre = np.hypot(rel[:, 0], rel[:, 1])
+    return np.nonzero(centre <= view_range_m)[0]
+
+
+def node_group_views(groups: Sequence[Group], member_xy: Sequence[NDArray[np.float64]],
+                     agent_xy: NDArray[np.float64]) -> list:  # fmt: skip
+    """``world.group_views`` on the member positions that came with the groups message."""
+    ids = [m for g in groups for m in g.members]
+    if not ids:
+        return []
+    people = np.full((max(ids) + 1, 2), np.nan)
+    for g, xy in zip(groups, member_xy, strict=True):
+        people[list(g.members)] = xy
+    return group_views(list(groups), people, np.asarray(agent_xy, dtype=np.float64))
+
+
+def node_observation_input(
+    static: StaticWorld,
+    *,
+    agent_xy: NDArray[np.float64],
+    scan: NDArray[np.float64],
+    scan_angle_min: float,
+    people_xy: NDArray[np.float64],
+    people_vel: NDArray[np.float64],
+    groups: Sequence[Group],
+    member_xy: Sequence[NDArray[np.float64]],
+    view_range_m: float,
+) -> ObservationInput:
+    """The ObservationInput of one step, from decoded messages (people in message order)."""
+    agent = np.asarray(agent_xy, dtype=np.float64)
+    pxy = np.asarray(people_xy, dtype=np.float64).reshape(-1, 2)
+    pv = np.asarray(people_vel, dtype=np.float64).reshape(-1, 2)
+    view = in_view(pxy, agent, view_range_m)
+    return ObservationInput(
+        agent_xy=agent,
+        goal_xy=np.asarray(static.goal_xy, dtype=np.float64),
+        waypoint_xy=static.waypoint(agent),
+        world_size_m=static.world_size_m,
+        scan=np.asarray(scan, dtype=np.float64),
+        static_scan=static.static_scan(agent),
+        scan_angle_min=float(scan_angle_min),
+        people_xy=pxy[view],
+        people_vel=pv[view],
+        groups=node_group_views(groups, member_xy, agent),
+    )
+
+
+def greedy_move(inp: ObservationInput, range_max_m: float, clearance_m: float,
+                cone_rad: float = math.radians(20)) -> int:  # fmt: skip
+    """The fallback policy: the king move best aligned with the waypoint whose scan cone is
+    clear for ``clearance_m``; STAY when none is.
+
+    Used by the policy node (``policy:=greedy``) when no trained model is available.
+    """
+    a = np.asarray(inp.agent_xy, dtype=float)
+    target = np.asarray(inp.waypoint_xy, dtype=float) - a
+    if float(np.hypot(*target)) < 1e-9:
+        target = np.asarray(inp.goal_xy, dtype=float) - a
+    if float(np.hypot(*target)) < 1e-9:
+        return STAY
+    dirs = KING_MOVES[:8].astype(float)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    order = np.argsort(-(dirs @ (target / np.hypot(*target))), kind="stable")
+    scan = np.asarray(inp.scan, dtype=float)
+    scan = np.where(np.isfinite(scan), scan, range_max_m)
+    n = len(scan)
+    inc = 2 * math.pi / n
+    beam_angles = inp.scan_angle_min + np.arange(n) * inc
+    for k in order[:3]:  # never turn more than 90 degrees away from the waypoint
+        ang = math.atan2(dirs[k, 1], dirs[k, 0])
+        diff = np.abs((beam_angles - ang + math.pi) % (2 * math.pi) - math.pi)
+        if scan[diff <= cone_rad].min(initial=range_max_m) > clearance_m:
+            return int(k)
+    return STAY

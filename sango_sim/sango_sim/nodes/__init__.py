@@ -1,0 +1,60 @@
+"""ROS 2 nodes of the simulator package, and the plumbing all three SANGO nodes share.
+
+:func:`run_node` is the Jazzy ``main()`` pattern (``rclpy.init``; spin; on Ctrl-C or
+external shutdown destroy the node and ``try_shutdown``) with the executor a node's
+read-only ``executor`` parameter picks: ``single`` (SingleThreadedExecutor) or ``events``
+(rclpy.experimental.EventsExecutor).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+EXECUTORS = ("single", "events")
+
+
+class NodeStartError(Exception):
+    """A node cannot start (invalid parameter, missing model); the message says why."""
+
+
+def make_executor(kind: str) -> Any:
+    """A fresh executor of the named kind."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+
+
+def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None = None) -> int:
+    """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
+
+    Returns 0 on a normal stop and 2 when the node refused to start (the reason is logged as
+    one ``error:`` line).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=list(args) if args is not None else None)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        rclpy.spin(node, executor=make_executor(node.executor_kind))
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except NodeStartError as exc:
+        rclpy.logging.get_logger(name).error(f"error: {exc}")
+        sys.stderr.flush()
+        code = 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

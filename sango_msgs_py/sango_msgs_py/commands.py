@@ -18,8 +18,14 @@ from .errors import MessageError
 from .stamps import from_stamp, to_stamp
 
 N_MOVES = N_ACTIONS
-__all__ = ["STAY", "move_from_msg", "move_stamp_from_msg", "move_stamp_to_msg", "move_to_msg",
-           "move_to_twist"]  # fmt: skip
+__all__ = [
+    "STAY",
+    "move_from_msg",
+    "move_stamp_from_msg",
+    "move_stamp_to_msg",
+    "move_to_msg",
+    "move_to_twist",
+]
 
 
 def move_to_msg(move: int) -> UInt8:

@@ -55,8 +55,9 @@ def map_to_msg(cells: NDArray[np.integer], resolution_m: float, stamp_ns: int) -
         height=int(c.shape[0]),
     )
     info.origin.orientation.w = 1.0
-    return OccupancyGrid(header=Header(stamp=stamp, frame_id=names.MAP_FRAME), info=info,
-                         data=data)  # fmt: skip
+    return OccupancyGrid(
+        header=Header(stamp=stamp, frame_id=names.MAP_FRAME), info=info, data=data
+    )
 
 
 def map_from_msg(msg: OccupancyGrid) -> MapData:
@@ -73,8 +74,11 @@ def map_from_msg(msg: OccupancyGrid) -> MapData:
         raise MessageError(f"map: resolution must be > 0, got {info.resolution}")
     o = info.origin
     if (o.position.x, o.position.y) != (0.0, 0.0) or (
-        o.orientation.x, o.orientation.y, o.orientation.z, abs(o.orientation.w)
-    ) != (0.0, 0.0, 0.0, 1.0):  # fmt: skip
+        o.orientation.x,
+        o.orientation.y,
+        o.orientation.z,
+        abs(o.orientation.w),
+    ) != (0.0, 0.0, 0.0, 1.0):
         raise MessageError("map: origin must be (0, 0) with identity orientation")
     raw = np.frombuffer(memoryview(msg.data).cast("b"), dtype=np.int8).reshape(h, w)
     cells = np.where(raw == 0, FREE_CELL, OCCUPIED_CELL).astype(np.int8)

@@ -38,10 +38,19 @@ from .stamps import check_frame, from_stamp, to_stamp
 
 MEMBER, HULL = 0, 1
 GROUP_FIELDS = [
-    ("x", "f8"), ("y", "f8"), ("z", "f8"), ("centroid_x", "f8"), ("centroid_y", "f8"),
-    ("radius", "f8"), ("last_seen", "f8"), ("group_id", "i4"), ("index", "i4"),
-    ("kind", "u1"), ("is_core", "u1"), ("visible", "u1"),
-]  # fmt: skip
+    ("x", "f8"),
+    ("y", "f8"),
+    ("z", "f8"),
+    ("centroid_x", "f8"),
+    ("centroid_y", "f8"),
+    ("radius", "f8"),
+    ("last_seen", "f8"),
+    ("group_id", "i4"),
+    ("index", "i4"),
+    ("kind", "u1"),
+    ("is_core", "u1"),
+    ("visible", "u1"),
+]
 GROUP_DTYPE = cloud_dtype(GROUP_FIELDS)
 
 
@@ -108,8 +117,9 @@ def groups_from_msg(msg: PointCloud2) -> GroupsData:
             raise MessageError("groups: kind must be 0 (member) or 1 (hull vertex)")
         nm = int((kinds == MEMBER).sum())
         if nm == 0 or (kinds[:nm] != MEMBER).any():
-            raise MessageError(f"groups: group {int(block['group_id'][0])} needs member rows "
-                               "before its hull rows")  # fmt: skip
+            raise MessageError(
+                f"groups: group {int(block['group_id'][0])} needs member rows before its hull rows"
+            )
         first = block[0]
         for f in ("centroid_x", "centroid_y", "radius", "last_seen", "visible"):
             if not np.array_equal(block[f], np.full(len(block), first[f]), equal_nan=True):

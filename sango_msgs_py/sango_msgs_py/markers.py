@@ -33,22 +33,36 @@ def _duration(seconds: float) -> Duration:
     return Duration(sec=ns // NS_PER_S, nanosec=ns % NS_PER_S)
 
 
-def _group_markers(g: Group, ns: str, rgba: tuple[float, ...], header: Header,
-                   lifetime: Duration) -> list[Marker]:  # fmt: skip
+def _group_markers(
+    g: Group, ns: str, rgba: tuple[float, ...], header: Header, lifetime: Duration
+) -> list[Marker]:
     color = ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=rgba[3])
     out = []
     hull = np.asarray(g.hull, dtype=float).reshape(-1, 2)
     if len(hull) >= 2:
         ring = np.vstack([hull, hull[:1]]) if len(hull) >= 3 else hull
-        line = Marker(header=header, ns=ns, id=2 * g.id, type=Marker.LINE_STRIP,
-                      action=Marker.ADD, color=color, lifetime=lifetime)  # fmt: skip
+        line = Marker(
+            header=header,
+            ns=ns,
+            id=2 * g.id,
+            type=Marker.LINE_STRIP,
+            action=Marker.ADD,
+            color=color,
+            lifetime=lifetime,
+        )
         line.pose.orientation.w = 1.0
         line.scale.x = 0.06
         line.points = [Point(x=float(x), y=float(y), z=0.05) for x, y in ring]
         out.append(line)
-    disc = Marker(header=header, ns=ns, id=2 * g.id + 1, type=Marker.CYLINDER,
-                  action=Marker.ADD, lifetime=lifetime,
-                  color=ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=0.25))  # fmt: skip
+    disc = Marker(
+        header=header,
+        ns=ns,
+        id=2 * g.id + 1,
+        type=Marker.CYLINDER,
+        action=Marker.ADD,
+        lifetime=lifetime,
+        color=ColorRGBA(r=rgba[0], g=rgba[1], b=rgba[2], a=0.25),
+    )
     disc.pose.position.x, disc.pose.position.y = float(g.centroid[0]), float(g.centroid[1])
     disc.pose.orientation.w = 1.0
     d = 2 * (g.radius_m + SPACE_MARGIN_M)
@@ -66,8 +80,10 @@ def group_markers(
     life = _duration(lifetime_s)
     clear = Marker(header=header, action=Marker.DELETEALL)
     markers = [clear]
-    for gs, ns, rgba in ((previous, PREVIOUS_NS, PREVIOUS_RGBA),
-                         (current, CURRENT_NS, CURRENT_RGBA)):  # fmt: skip
+    for gs, ns, rgba in (
+        (previous, PREVIOUS_NS, PREVIOUS_RGBA),
+        (current, CURRENT_NS, CURRENT_RGBA),
+    ):
         for g in gs:
             if g.visible:
                 markers += _group_markers(g, ns, rgba, header, life)

@@ -25,9 +25,14 @@ from .errors import MessageError
 from .stamps import check_frame, from_stamp, to_stamp
 
 OBSTACLE_FIELDS = [
-    ("x", "f8"), ("y", "f8"), ("z", "f8"), ("vx", "f8"), ("vy", "f8"), ("radius", "f8"),
+    ("x", "f8"),
+    ("y", "f8"),
+    ("z", "f8"),
+    ("vx", "f8"),
+    ("vy", "f8"),
+    ("radius", "f8"),
     ("id", "i4"),
-]  # fmt: skip
+]
 OBSTACLE_DTYPE = cloud_dtype(OBSTACLE_FIELDS)
 
 
@@ -41,9 +46,12 @@ class Obstacles:
 
 
 def obstacles_to_msg(
-    xy: NDArray[np.float64], vel: NDArray[np.float64], radius_m: float | NDArray[np.float64],
-    stamp_ns: int, ids: NDArray[np.integer] | None = None,
-) -> PointCloud2:  # fmt: skip
+    xy: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    radius_m: float | NDArray[np.float64],
+    stamp_ns: int,
+    ids: NDArray[np.integer] | None = None,
+) -> PointCloud2:
     p = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
     v = np.asarray(vel, dtype=np.float64).reshape(-1, 2)
     n = len(p)

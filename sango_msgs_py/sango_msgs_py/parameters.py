@@ -57,9 +57,11 @@ class ParamSpec:
 
     def descriptor(self) -> ParameterDescriptor:
         d = ParameterDescriptor(
-            name=self.name, type=_ROS_TYPE[self.type], description=self.doc,
+            name=self.name,
+            type=_ROS_TYPE[self.type],
+            description=self.doc,
             read_only=self.read_only,
-        )  # fmt: skip
+        )
         m = self.field.metadata if self.field is not None else {}
         low, high = m.get("low"), m.get("high")
         if m.get("choices") is not None:
@@ -75,9 +77,13 @@ class ParamSpec:
             if m.get("low_open"):
                 d.additional_constraints = f"> {low}"
         elif self.type is int and (low is not None or high is not None):
-            d.integer_range = [IntegerRange(
-                from_value=int(low) if low is not None else -_INT_MAX,
-                to_value=int(high) if high is not None else _INT_MAX, step=1)]  # fmt: skip
+            d.integer_range = [
+                IntegerRange(
+                    from_value=int(low) if low is not None else -_INT_MAX,
+                    to_value=int(high) if high is not None else _INT_MAX,
+                    step=1,
+                )
+            ]
         return d
 
     def check(self, value: Any) -> str | None:
@@ -103,9 +109,13 @@ def attribute_docs(cls: type) -> dict[str, str]:
     body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
     out = {}
     for a, b in zip(body, body[1:]):
-        if (isinstance(a, ast.AnnAssign) and isinstance(a.target, ast.Name)
-                and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant)
-                and isinstance(b.value.value, str)):  # fmt: skip
+        if (
+            isinstance(a, ast.AnnAssign)
+            and isinstance(a.target, ast.Name)
+            and isinstance(b, ast.Expr)
+            and isinstance(b.value, ast.Constant)
+            and isinstance(b.value.value, str)
+        ):
             text = inspect.cleandoc(b.value.value).split("\n\n")[0]
             out[a.target.id] = " ".join(text.split())
     return out

@@ -43,10 +43,15 @@ def f32_decimal(x: float) -> float:
 
 
 def scan_to_msg(
-    ranges: NDArray[np.float64], range_max_m: float, stamp_ns: int, *,
-    angle_min: float = 0.0, range_min_m: float = 0.0, scan_time_s: float = 0.0,
+    ranges: NDArray[np.float64],
+    range_max_m: float,
+    stamp_ns: int,
+    *,
+    angle_min: float = 0.0,
+    range_min_m: float = 0.0,
+    scan_time_s: float = 0.0,
     frame_id: str = names.BASE_FRAME,
-) -> LaserScan:  # fmt: skip
+) -> LaserScan:
     """A full-turn LaserScan of ``ranges`` (beam 0 at ``angle_min``)."""
     r = np.asarray(ranges, dtype=np.float64).ravel()
     if r.size == 0:

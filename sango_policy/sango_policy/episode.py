@@ -38,7 +38,7 @@ def make_agent(
 ) -> tuple[Any, str]:
     """(agent, label) for a policy argument: a baseline name, a model path, or None (shipped)."""
     if policy is None:
-        path = shipped_model_path(scenario, grouping)
+        path = shipped_model_path(scenario, grouping, cfg.world.kind)
         if path is None:
             if default_fallback is None:
                 raise PolicyError(

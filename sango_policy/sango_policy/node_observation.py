@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,25 +31,37 @@ WAYPOINT_LOOKAHEAD_M = 2.0
 """As ``Simulator.waypoint``'s default."""
 
 
-@dataclass(eq=False)
 class StaticWorld:
-    """What the policy derives once per map and goal: grid, ray caster and flow field."""
+    """What the policy derives once per map and goal: grid, ray caster and flow field.
 
-    cells: NDArray[np.int8]
-    resolution_m: float
-    goal_xy: NDArray[np.float64]
-    n_beams: int
-    range_m: float
-    grid: GridMap = field(init=False)
-    lidar: Lidar = field(init=False)
-    goal_field: FlowField = field(init=False)
+    ``reuse`` shares the grid and ray caster of a previous StaticWorld on the same cells and
+    beam geometry, so a new goal only costs the flow field.
+    """
 
-    def __post_init__(self) -> None:
-        self.grid = GridMap(np.asarray(self.cells, dtype=np.int8), self.resolution_m)
-        self.lidar = Lidar(LidarConfig(n_beams=self.n_beams, range_m=self.range_m), self.grid)
+    def __init__(
+        self,
+        cells: NDArray[np.integer],
+        resolution_m: float,
+        goal_xy: NDArray[np.float64],
+        n_beams: int,
+        range_m: float,
+        reuse: StaticWorld | None = None,
+    ) -> None:
+        cells = np.asarray(cells, dtype=np.int8)
+        self.goal_xy = np.asarray(goal_xy, dtype=np.float64).copy()
+        self.n_beams, self.range_m = int(n_beams), float(range_m)
+        if (
+            reuse is not None
+            and reuse.grid.resolution_m == resolution_m
+            and (reuse.n_beams, reuse.range_m) == (self.n_beams, self.range_m)
+            and np.array_equal(reuse.grid.cells, cells)
+        ):
+            self.grid, self.lidar = reuse.grid, reuse.lidar
+        else:
+            self.grid = GridMap(cells, resolution_m)
+            self.lidar = Lidar(LidarConfig(n_beams=self.n_beams, range_m=self.range_m), self.grid)
         r, c = self.grid.cell_of(self.goal_xy)
-        free = self.grid.cells == FREE
-        self.goal_field = FlowField(free, (int(r[0]), int(c[0])), None)
+        self.goal_field = FlowField(self.grid.cells == FREE, (int(r[0]), int(c[0])), None)
 
     @property
     def world_size_m(self) -> tuple[float, float]:
@@ -60,8 +71,9 @@ class StaticWorld:
         """Ranges against walls and static obstacles only (``Simulator.last_static_scan``)."""
         return self.lidar.grid_ranges(agent_xy)
 
-    def waypoint(self, agent_xy: NDArray[np.float64],
-                 lookahead_m: float = WAYPOINT_LOOKAHEAD_M) -> NDArray[np.float64]:  # fmt: skip
+    def waypoint(
+        self, agent_xy: NDArray[np.float64], lookahead_m: float = WAYPOINT_LOOKAHEAD_M
+    ) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the static shortest path (``Simulator.waypoint``)."""
         hops = max(1, round(lookahead_m / self.grid.resolution_m))
         r, c = self.grid.cell_of(agent_xy)
@@ -72,24 +84,30 @@ class StaticWorld:
         return p
 
 
-def in_view(people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64],
-            view_range_m: float) -> NDArray[np.int64]:  # fmt: skip
+def in_view(
+    people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64], view_range_m: float
+) -> NDArray[np.int64]:
     """Indices of people whose centre is within ``view_range_m`` (``StepInfo.in_view``)."""
     rel = np.asarray(people_xy, dtype=np.float64).reshape(-1, 2) - agent_xy
     centre = np.hypot(rel[:, 0], rel[:, 1])
     return np.nonzero(centre <= view_range_m)[0]
 
 
-def node_group_views(groups: Sequence[Group], member_xy: Sequence[NDArray[np.float64]],
-                     agent_xy: NDArray[np.float64]) -> list:  # fmt: skip
+def node_group_views(
+    groups: Sequence[Group],
+    member_xy: Sequence[NDArray[np.float64]],
+    agent_xy: NDArray[np.float64],
+) -> list:
     """``world.group_views`` on the member positions that came with the groups message."""
-    ids = [m for g in groups for m in g.members]
-    if not ids:
+    visible = [(g, xy) for g, xy in zip(groups, member_xy, strict=True) if g.visible]
+    if not visible:
         return []
-    people = np.full((max(ids) + 1, 2), np.nan)
-    for g, xy in zip(groups, member_xy, strict=True):
+    # Remembered (invisible) groups may share members with visible ones; only the visible
+    # groups' member positions are current, and only visible groups are viewed.
+    people = np.full((max(max(g.members) for g, _ in visible) + 1, 2), np.nan)
+    for g, xy in visible:
         people[list(g.members)] = xy
-    return group_views(list(groups), people, np.asarray(agent_xy, dtype=np.float64))
+    return group_views([g for g, _ in visible], people, np.asarray(agent_xy, dtype=np.float64))
 
 
 def node_observation_input(
@@ -123,8 +141,12 @@ def node_observation_input(
     )
 
 
-def greedy_move(inp: ObservationInput, range_max_m: float, clearance_m: float,
-                cone_rad: float = math.radians(20)) -> int:  # fmt: skip
+def greedy_move(
+    inp: ObservationInput,
+    range_max_m: float,
+    clearance_m: float,
+    cone_rad: float = math.radians(20),
+) -> int:
     """The fallback policy: the king move best aligned with the waypoint whose scan cone is
     clear for ``clearance_m``; STAY when none is.
 

@@ -1,6 +1,10 @@
 """The SANGO reward (the paper's equation 1), term by term.
 
-Distances are centre-to-centre in metres in the world frame. Contact (centre distance <=
+Distances are centre-to-centre in metres in the world frame. The progress term measures the
+distance to the goal along the static shortest path (a geodesic on the free grid), not in a
+straight line: through rooms and corridors a straight-line distance rewards walking into walls
+that face the goal, while the geodesic rewards only moves that shorten the real way there (in
+an open hall the two agree). Contact (centre distance <=
 agent radius + person radius) is a collision and takes the collision term; the proximity terms
 apply strictly between contact and their threshold, so d never reaches 0 in them. Proximity
 terms sum over people (the paper's per-person ``(i)``). Without grouping, the group terms are 0

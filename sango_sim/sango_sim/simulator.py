@@ -39,6 +39,8 @@ class StepInfo:
     in_view: NDArray[np.int64]  # people within lidar.view_range_m
     dist_to_goal_m: float
     prev_dist_to_goal_m: float
+    geo_dist_to_goal_m: float  # along the static shortest path (what progress is measured by)
+    prev_geo_dist_to_goal_m: float
     boundary_dist_m: float
     reached_goal: bool
     timeout: bool
@@ -90,7 +92,7 @@ class Simulator:
         self.trail = [self.agent_xy.copy()]
         self.shortest_path_m = self.geodesic_to_goal(self.agent_xy)
         d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
-        info = self._info(STAY, "none", d)
+        info = self._info(STAY, "none", d, self.shortest_path_m)
         self.last_info = info
         self.last_scan, self.last_static_scan = self.lidar.scan_both(
             self.agent_xy, self.crowd.pos, self.crowd.radius_m
@@ -132,6 +134,7 @@ class Simulator:
         cfg = self.config
         delta = move_delta(action)
         prev_d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        prev_geo = self.geodesic_to_goal(self.agent_xy)
         blocked = "none"
         if action != STAY:
             res = self.grid.resolution_m
@@ -146,14 +149,14 @@ class Simulator:
         self.crowd.step(cfg.dt_s)
         self.t += 1
         self.trail.append(self.agent_xy.copy())
-        info = self._info(int(action), blocked, prev_d)
+        info = self._info(int(action), blocked, prev_d, prev_geo)
         self.last_info = info
         self.last_scan, self.last_static_scan = self.lidar.scan_both(
             self.agent_xy, self.crowd.pos, self.crowd.radius_m
         )
         return info
 
-    def _info(self, action: int, blocked: str, prev_d: float) -> StepInfo:
+    def _info(self, action: int, blocked: str, prev_d: float, prev_geo: float) -> StepInfo:
         cfg = self.config
         rel = self.crowd.pos - self.agent_xy
         centre = np.hypot(rel[:, 0], rel[:, 1])
@@ -172,6 +175,8 @@ class Simulator:
             in_view=np.nonzero(centre <= cfg.lidar.view_range_m)[0],
             dist_to_goal_m=d,
             prev_dist_to_goal_m=prev_d,
+            geo_dist_to_goal_m=self.geodesic_to_goal(self.agent_xy),
+            prev_geo_dist_to_goal_m=prev_geo,
             boundary_dist_m=float(self.grid.boundary_distance(self.agent_xy)[0]),
             reached_goal=bool(reached),
             timeout=bool(self.t >= cfg.tau and not reached),

@@ -102,3 +102,20 @@ def test_lidar_person_around_origin_reads_zero() -> None:
 
 def test_free_value_constant() -> None:
     assert FREE == 0
+
+
+def test_windowed_people_ranges_match_brute_force() -> None:
+    """The per-person beam window gives the same ranges as intersecting every beam."""
+    rng = np.random.default_rng(7)
+    lid = Lidar(LidarConfig(n_beams=360, range_m=8.0), _hall(200))
+    for _ in range(50):
+        o = rng.uniform(3, 17, 2)
+        people = o + rng.uniform(-8, 8, (30, 2))
+        people = people[np.hypot(*(people - o).T) > 0.35]
+        got = lid.people_ranges(o, people, 0.3, np.full(360, 8.0))
+        rel = people - o
+        t = lid.dirs @ rel.T
+        disc = 0.09 - ((rel * rel).sum(1)[None, :] - t * t)
+        hit = np.where((disc >= 0) & (t > 0), t - np.sqrt(np.maximum(disc, 0)), np.inf)
+        want = np.minimum(8.0, hit.min(axis=1))
+        np.testing.assert_allclose(got, want, atol=1e-12)

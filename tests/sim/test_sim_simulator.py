@@ -54,7 +54,7 @@ def test_moves_and_blocked_moves() -> None:
 
 def test_dynamic_collision_is_reported_and_does_not_end_episode() -> None:
     sim = cog(n_dynamic=3)
-    sim.crowd.pos[0] = [*sim.agent_xy, 0.2, 0.0]
+    sim.crowd.pos[0] = sim.agent_xy + np.array([0.2, 0.0])
     sim.crowd.standing[0] = True
     info = sim.step(STAY)
     assert info.collision == "dynamic" and 0 in info.collided_people.tolist()

@@ -45,13 +45,21 @@ MAX_PERSON_ID = 100_000
 class GroupingNodeConfig:
     """The grouping node's own settings (DBSCAN's are GroupingConfig's)."""
 
-    marker_lifetime_s: float = param(1.0, "RViz markers vanish this long after the last "
-                                     "update", low=0.0, low_open=True)  # fmt: skip
-    sync_slop_s: float = param(0.0, "largest stamp difference between obstacles and odom of "
-                               "one step (0: equal stamps, as the sim node sends)",
-                               low=0.0)  # fmt: skip
-    executor: str = param("single", "rclpy executor: single or events (experimental)",
-                          choices=EXECUTORS, read_only=True)  # fmt: skip
+    marker_lifetime_s: float = param(
+        1.0, "RViz markers vanish this long after the last update", low=0.0, low_open=True
+    )
+    sync_slop_s: float = param(
+        0.0,
+        "largest stamp difference between obstacles and odom of "
+        "one step (0: equal stamps, as the sim node sends)",
+        low=0.0,
+    )
+    executor: str = param(
+        "single",
+        "rclpy executor: single or events (experimental)",
+        choices=EXECUTORS,
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)
@@ -106,12 +114,15 @@ class GroupingNode(Node):
         self.obstacles: Obstacles | None = None
         self.odom: OdomData | None = None
         self.last_done_ns = -1
-        self.pub_groups = self.create_publisher(PointCloud2, names.GROUPS,
-                                                profile_for(names.GROUPS))  # fmt: skip
-        self.pub_markers = self.create_publisher(MarkerArray, names.GROUP_MARKERS,
-                                                 profile_for(names.GROUP_MARKERS))  # fmt: skip
-        self.create_subscription(PointCloud2, names.OBSTACLES, self._on_obstacles,
-                                 profile_for(names.OBSTACLES))  # fmt: skip
+        self.pub_groups = self.create_publisher(
+            PointCloud2, names.GROUPS, profile_for(names.GROUPS)
+        )
+        self.pub_markers = self.create_publisher(
+            MarkerArray, names.GROUP_MARKERS, profile_for(names.GROUP_MARKERS)
+        )
+        self.create_subscription(
+            PointCloud2, names.OBSTACLES, self._on_obstacles, profile_for(names.OBSTACLES)
+        )
         self.create_subscription(Odometry, names.ODOM, self._on_odom, profile_for(names.ODOM))
         self.get_logger().info(
             f"eps {self.tracker.config.eps_m} m, min_samples {self.tracker.config.min_samples}, "

@@ -18,11 +18,16 @@ def models_dir() -> Path:
     return Path(str(resources.files("sango_policy") / "models"))
 
 
-def shipped_model_path(scenario: str, grouping: bool) -> Path | None:
-    """The shipped model for a scenario, or None when no model was trained for it."""
-    stem = _MODEL_FOR.get(
-        scenario, "mosang-eval" if scenario.startswith(("mosang", "world")) else None
-    )
+def shipped_model_path(scenario: str, grouping: bool, kind: str | None = None) -> Path | None:
+    """The shipped model for a scenario (or, for a user's blueprint, its world ``kind``), or
+    None when no model was trained for it. MOSANG worlds share the model trained on env-1..3,
+    COG halls the cog-complex one."""
+    fallback = {"mosang": "mosang-eval", "cog": "cog-complex"}.get(kind or "")
+    if scenario.startswith(("mosang", "world")):
+        fallback = "mosang-eval"
+    elif scenario.startswith("cog"):
+        fallback = "cog-complex"
+    stem = _MODEL_FOR.get(scenario, fallback)
     if stem is None:
         return None
     p = models_dir() / f"{stem}-{'grouping' if grouping else 'nogrouping'}.zip"

@@ -49,6 +49,11 @@ def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None =
         rclpy.spin(node, executor=make_executor(node.executor_kind))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Shutdown (SIGINT, SIGTERM) raced with a callback that was still publishing: a
+        # normal stop, not a failure.
     except NodeStartError as exc:
         rclpy.logging.get_logger(name).error(f"error: {exc}")
         sys.stderr.flush()

@@ -18,25 +18,50 @@ from . import EXECUTORS
 class SimNodeConfig:
     """How the sim node steps, seeds and reports episodes."""
 
-    scenario: str = param("env-1", "scenario preset (sango scenarios) the world starts from",
-                          choices=tuple(SCENARIOS), read_only=True)  # fmt: skip
-    seed: int = param(0, "seed of the next episode; each later episode uses the next integer",
-                      low=0)  # fmt: skip
-    rate_hz: float = param(10.0, "steps per second (wall clock); a step without a fresh "
-                           "cmd_move applies STAY", low=0.0, low_open=True,
-                           high=1000.0)  # fmt: skip
-    step_on_command: bool = param(False, "lockstep: step as soon as a cmd_move arrives for the "
-                                  "published step; rate_hz then only paces steps with no "
-                                  "command (STAY)")  # fmt: skip
-    autostart: bool = param(True, "step from the start; false waits for the ~/pause service "
-                            "(data: false)", read_only=True)  # fmt: skip
+    scenario: str = param(
+        "env-1",
+        "scenario preset (sango scenarios) the world starts from",
+        choices=tuple(SCENARIOS),
+        read_only=True,
+    )
+    seed: int = param(
+        0, "seed of the next episode; each later episode uses the next integer", low=0
+    )
+    rate_hz: float = param(
+        10.0,
+        "steps per second (wall clock); a step without a fresh cmd_move applies STAY",
+        low=0.0,
+        low_open=True,
+        high=1000.0,
+    )
+    step_on_command: bool = param(
+        False,
+        "lockstep: step as soon as a cmd_move arrives for the "
+        "published step; rate_hz then only paces steps with no "
+        "command (STAY)",
+    )
+    autostart: bool = param(
+        True,
+        "step from the start; false waits for the ~/pause service (data: false)",
+        read_only=True,
+    )
+    episode_start_delay_s: float = param(
+        0.5,
+        "wall time between publishing a new episode's "
+        "map and goal_pose and its first step, so consumers "
+        "can prepare (the policy plans its path field)",
+        low=0.0,
+        high=60.0,
+    )
     auto_reset: bool = param(True, "start the next episode as soon as one ends")
-    max_episodes: int = param(0, "pause after this many finished episodes (0: never pause)",
-                              low=0)  # fmt: skip
+    max_episodes: int = param(0, "pause after this many finished episodes (0: never pause)", low=0)
     publish_clock: bool = param(True, "publish the simulated time on /clock", read_only=True)
-    executor: str = param("single", "rclpy executor: single (SingleThreadedExecutor) or "
-                          "events (experimental EventsExecutor)", choices=EXECUTORS,
-                          read_only=True)  # fmt: skip
+    executor: str = param(
+        "single",
+        "rclpy executor: single (SingleThreadedExecutor) or events (experimental EventsExecutor)",
+        choices=EXECUTORS,
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self)

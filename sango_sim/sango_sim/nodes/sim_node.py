@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
+from numpy.typing import NDArray
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import LaserScan, PointCloud2
@@ -52,10 +53,32 @@ from ..actions import STAY
 from ..config import SimConfig
 from ..params import from_dict
 from ..scenarios import get_scenario
+from ..simulator import Simulator
 from . import NodeStartError, run_node
 from .config import SimNodeConfig
 
 WARN_EVERY_S = 2.0
+
+
+def episode_messages(sim: Simulator, stamp_ns: int) -> tuple[OccupancyGrid, PoseStamped]:
+    """``map`` and ``goal_pose`` of the simulator's episode, stamped ``stamp_ns``."""
+    return (
+        map_to_msg(sim.grid.cells, sim.grid.resolution_m, stamp_ns),
+        goal_to_msg(sim.goal_xy, stamp_ns),
+    )
+
+
+def state_messages(
+    sim: Simulator, vel_xy: NDArray[np.float64], stamp_ns: int
+) -> tuple[Odometry, LaserScan, PointCloud2]:
+    """``odom``, ``scan`` and ``obstacles`` of the simulator's current step."""
+    return (
+        odom_to_msg(sim.agent_xy, vel_xy, stamp_ns),
+        scan_to_msg(
+            sim.last_scan, sim.config.lidar.range_m, stamp_ns, scan_time_s=sim.config.dt_s
+        ),
+        obstacles_to_msg(sim.crowd.pos, sim.crowd.vel, sim.crowd.radius_m, stamp_ns),
+    )
 
 
 class SimNode(Node):
@@ -105,10 +128,10 @@ class SimNode(Node):
         self.pub_episode = p(String, names.EPISODE, profile_for(names.EPISODE))
         self.pub_stats = p(String, names.LOOP_STATS, profile_for(names.LOOP_STATS))
         self.pub_clock = p(Clock, names.CLOCK, 10) if self.cfg.publish_clock else None
-        self.create_subscription(UInt8, names.CMD_MOVE, self._on_move,
-                                 profile_for(names.CMD_MOVE))  # fmt: skip
-        self.create_subscription(Header, names.CMD_MOVE_STAMP, self._on_move_stamp,
-                                 profile_for(names.CMD_MOVE_STAMP))  # fmt: skip
+        self.create_subscription(UInt8, names.CMD_MOVE, self._on_move, profile_for(names.CMD_MOVE))
+        self.create_subscription(
+            Header, names.CMD_MOVE_STAMP, self._on_move_stamp, profile_for(names.CMD_MOVE_STAMP)
+        )
         self.create_service(Trigger, names.RESET_SERVICE, self._on_reset)
         self.create_service(SetBool, names.PAUSE_SERVICE, self._on_pause)
         self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._on_tick)
@@ -154,8 +177,10 @@ class SimNode(Node):
         """Latched map and goal of the new episode; its first state goes out next tick."""
         sim = self.world.sim
         self.episode_start_ns = self.clock_ns
-        self.pub_map.publish(map_to_msg(sim.grid.cells, sim.grid.resolution_m, self.clock_ns))
-        self.pub_goal.publish(goal_to_msg(sim.goal_xy, self.clock_ns))
+        self.episode_start_wall = time.monotonic()
+        grid_msg, goal_msg = episode_messages(sim, self.clock_ns)
+        self.pub_map.publish(grid_msg)
+        self.pub_goal.publish(goal_msg)
         self.state_published = False
         self.fresh_move = None
         self.prev_xy = sim.agent_xy.copy()
@@ -194,7 +219,8 @@ class SimNode(Node):
         if not self.running:
             return
         if not self.state_published:
-            self._publish_state()
+            if time.monotonic() - self.episode_start_wall >= self.cfg.episode_start_delay_s:
+                self._publish_state()
             return
         waited_ns = time.monotonic_ns() - self.publish_wall_ns
         if self.cfg.step_on_command and waited_ns < NS_PER_S / self.cfg.rate_hz:
@@ -223,15 +249,12 @@ class SimNode(Node):
         ns = self.clock_ns
         vel = (sim.agent_xy - self.prev_xy) / sim.config.dt_s
         self.prev_xy = sim.agent_xy.copy()
+        odom, scan, obstacles = state_messages(sim, vel, ns)
         self.publish_wall_ns = time.monotonic_ns()
         self.answered = False
-        self.pub_odom.publish(odom_to_msg(sim.agent_xy, vel, ns))
-        self.pub_scan.publish(
-            scan_to_msg(sim.last_scan, sim.config.lidar.range_m, ns, scan_time_s=sim.config.dt_s)
-        )
-        self.pub_obstacles.publish(
-            obstacles_to_msg(sim.crowd.pos, sim.crowd.vel, sim.crowd.radius_m, ns)
-        )
+        self.pub_odom.publish(odom)
+        self.pub_scan.publish(scan)
+        self.pub_obstacles.publish(obstacles)
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=to_stamp(ns)))
         self.state_published = True

@@ -49,6 +49,15 @@ class Group:
     """False when the group is remembered but was not clustered in the latest step."""
 
     def __post_init__(self) -> None:
+        h = self.hull
+        if (
+            isinstance(h, np.ndarray)
+            and h.dtype == np.float64
+            and h.ndim == 2
+            and h.shape[1] == 2
+            and not h.flags.writeable
+        ):
+            return  # already a read-only (k, 2) copy, e.g. from dataclasses.replace
         hull = np.array(self.hull, dtype=np.float64)
         if hull.size == 0:
             hull = hull.reshape(0, 2)

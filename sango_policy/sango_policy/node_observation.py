@@ -145,7 +145,7 @@ def greedy_move(
     inp: ObservationInput,
     range_max_m: float,
     clearance_m: float,
-    cone_rad: float = math.radians(20),
+    cone_rad: float = math.radians(10),
 ) -> int:
     """The fallback policy: the king move best aligned with the waypoint whose scan cone is
     clear for ``clearance_m``; STAY when none is.

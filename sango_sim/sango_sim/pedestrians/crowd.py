@@ -283,11 +283,13 @@ class Crowd:
         slot = lp + self._slot[:, 0:1] * heading + self._slot[:, 1:2] * side
         to = slot - self.pos[fol]
         d = np.hypot(to[:, 0], to[:, 1])
-        # line of sight to the leader: 3 inner samples on the segment keep most of a radius
+        # line of sight to the leader: 3 inner samples of the segment on free planning cells
+        plan = self.plan
         ts = np.array([0.25, 0.5, 0.75])[None, :, None]
         seg = self.pos[fol][:, None, :] + ts * (lp - self.pos[fol])[:, None, :]
-        clear, _ = self.grid.obstacle_distance(seg.reshape(-1, 2))
-        los = (clear.reshape(len(fol), -1) >= self.radius_m * 0.9).all(axis=1) & (d < 4.0)
+        sc = np.minimum(np.maximum((seg[..., 0] / plan.cell_m).astype(np.int64), 0), plan.cols - 1)
+        sr = np.minimum(np.maximum((seg[..., 1] / plan.cell_m).astype(np.int64), 0), plan.rows - 1)
+        los = plan.free[sr, sc].all(axis=1) & (d < 4.0)
         speed = np.minimum(1.4 * self.speed[fol], d / 0.5)
         v_slot = to / np.maximum(d, 1e-9)[:, None] * speed[:, None]
         v_des[fol] = np.where(los[:, None], v_slot, v_des[fol] * 1.2)

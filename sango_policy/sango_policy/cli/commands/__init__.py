@@ -1,6 +1,6 @@
 """One module per ``sango`` subcommand; each exposes ``register(subparsers)``."""
 
-from . import bench, eval, plots, render, scenarios, train
+from . import bench, eval, plots, render, report, scenarios, train
 
 REGISTRY = [
     scenarios.register,
@@ -8,5 +8,6 @@ REGISTRY = [
     eval.register,
     train.register,
     plots.register,
+    report.register,
     bench.register,
 ]

@@ -1,0 +1,46 @@
+"""Markdown tables from ``sango eval --json`` files (docs/RESULTS.md is made with this)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from .errors import PolicyError
+
+COLUMNS = (
+    ("success_pct", "success %"),
+    ("dynamic_collision_pct", "dyn. coll. % steps"),
+    ("wall_obstacle_collision_pct", "wall/obst. coll. % steps"),
+    ("group_intrusion_pct", "group intr. % steps"),
+    ("timeout_pct", "timeout %"),
+    ("discomfort", "discomfort"),
+    ("min_time_to_collision_s", "min TTC s"),
+    ("stalled_time_s", "stalled s"),
+    ("human_distance_m", "human dist. m"),
+    ("path_length_steps", "path steps"),
+    ("path_efficiency", "path eff."),
+    ("personal_space_time_s", "personal s"),
+    ("group_personal_space_time_s", "group personal s"),
+    ("total_reward", "return"),
+)
+
+
+def results_table(paths: list[Path]) -> str:
+    """One row per eval JSON: scenario, agent, episodes, then the metric columns."""
+    if not paths:
+        raise PolicyError("no eval JSON files given")
+    head = "| scenario | agent | episodes | " + " | ".join(c[1] for c in COLUMNS) + " |"
+    sep = "|" + "---|" * (3 + len(COLUMNS))
+    rows = [head, sep]
+    for p in paths:
+        try:
+            r = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise PolicyError(f"{p}: not an eval JSON ({exc})") from None
+        agent = r["policy"]
+        if agent.endswith(".zip"):
+            agent = "SANGO (PPO, grouping)" if r["grouping"] else "PPO without grouping"
+        m = r["metrics"]
+        vals = " | ".join(f"{m[k]:.2f}" for k, _ in COLUMNS)
+        rows.append(f"| {r['scenario']} | {agent} | {r['episodes']} | {vals} |")
+    return "\n".join(rows)

@@ -28,7 +28,7 @@ class SangoEnv(gym.Env[dict[str, NDArray[np.float32]], np.int64]):
     |---|---|---|
     | agent | 2 | position / world size |
     | goal | 3 | goal vector / world diagonal, distance / diagonal |
-    | waypoint | 2 | direction to the point 2 m along the static shortest path to the goal |
+    | waypoint | 2 | vector to the point 1 m along the static shortest path to the goal |
     | scan | 72 | pseudo-LiDAR (360 beams, 8 m) min-pooled, / range |
     | static | 24 | nearest static obstacle point per 45-degree sector: distance, cos, sin |
     | people | 48 | 8 nearest people in view: distance, cos, sin, relative velocity, present |

@@ -32,6 +32,9 @@ class ObservationConfig:
     )
     max_speed_mps: float = param(2.0, "normalising speed for velocities", low=0.0, low_open=True)
     max_group_size: int = param(6, "normalising group size", low=1)
+    waypoint_lookahead_m: float = param(
+        1.0, "the waypoint lies this far along the static shortest path", low=0.0, low_open=True
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self, "observation.")
@@ -97,7 +100,7 @@ def build_observation(
 
     - agent: position / world size
     - goal: (dx, dy) / world diagonal, distance / world diagonal
-    - waypoint: direction and distance (/ 2 m) to the point 2 m along the static shortest path
+    - waypoint: vector (/ lookahead) to the point waypoint_lookahead_m along the static path
     - scan: min-pooled LiDAR ranges / range
     - static: per sector, nearest static obstacle point (distance / range, cos, sin)
     - people: nearest k in view: distance / range, cos, sin of bearing, relative velocity / max
@@ -115,7 +118,7 @@ def build_observation(
     out["goal"] = np.array([g[0] / diag, g[1] / diag, np.hypot(*g) / diag])
     wp = np.asarray(inp.waypoint_xy, dtype=float) - a
     wn = float(np.hypot(*wp))
-    out["waypoint"] = wp / max(wn, 2.0) if wn > 0 else np.zeros(2)
+    out["waypoint"] = wp / max(wn, cfg.waypoint_lookahead_m) if wn > 0 else np.zeros(2)
     scan = np.asarray(inp.scan, dtype=float)
     scan = np.where(np.isfinite(scan), scan, rng)  # NaN/inf beams read as nothing in range
     out["scan"] = _pool(np.clip(scan, 0, rng), cfg.scan_bins) / rng

@@ -185,6 +185,7 @@ class RosGraph:
         self._logs: dict[str, Any] = {}
         self._restarts: dict[str, int] = {}
         self.failures: dict[str, str] = {}
+        self._stopped: set[str] = set()
         """Log tails of the nodes that stop() saw exit with a non-zero status."""
         self._ctx: Any = None
         self.observer: Any = None
@@ -234,6 +235,7 @@ class RosGraph:
         )
         self.procs[name] = proc
         self._logs[name] = log
+        self._stopped.discard(name)
         return proc
 
     def log_text(self, name: str) -> str:
@@ -248,6 +250,7 @@ class RosGraph:
         proc = self.procs.get(name)
         if proc is None:
             return None
+        self._stopped.add(name)
         _signal_group(proc, sig)
         try:
             return proc.wait(timeout=timeout_s)
@@ -289,7 +292,7 @@ class RosGraph:
     def check_alive(self) -> None:
         """Raise RosGraphError naming a node that exited, with the end of its log."""
         for name, proc in self.procs.items():
-            if proc.poll() is not None:
+            if proc.poll() is not None and name not in self._stopped:
                 tail = "\n".join(self.log_text(name).strip().splitlines()[-5:])
                 raise RosGraphError(f"{name} exited with status {proc.returncode}:\n{tail}")
 

@@ -50,13 +50,17 @@ def group_views(
     return out
 
 
-def observation_input(sim: Simulator, groups: list[Group]) -> ObservationInput:
+def observation_input(
+    sim: Simulator,
+    groups: list[Group],
+    lookahead_m: float = ObservationConfig().waypoint_lookahead_m,
+) -> ObservationInput:
     """The observation input of a simulator state (the ROS node builds the same from topics)."""
     view = sim.last_info.in_view
     return ObservationInput(
         agent_xy=sim.agent_xy,
         goal_xy=sim.goal_xy,
-        waypoint_xy=sim.waypoint(),
+        waypoint_xy=sim.waypoint(lookahead_m),
         world_size_m=(sim.grid.width_m, sim.grid.height_m),
         scan=sim.last_scan,
         static_scan=sim.last_static_scan,
@@ -104,7 +108,9 @@ class SangoWorld:
 
     def observe(self) -> dict[str, NDArray[np.float32]]:
         return build_observation(
-            observation_input(self.sim, self.groups), self.cfg.observation, self.cfg.grouping
+            observation_input(self.sim, self.groups, self.cfg.observation.waypoint_lookahead_m),
+            self.cfg.observation,
+            self.cfg.grouping,
         )
 
     def step(self, action: int) -> tuple[StepInfo, RewardTerms]:

@@ -69,7 +69,9 @@ class AgentConfig:
     goal_tolerance_m: float = param(
         0.5, "goal reached within this distance", low=0.0, low_open=True
     )
-    clearance_m: float = param(0.2, "start/goal need this clearance from walls", low=0.0)
+    clearance_m: float = param(
+        0.5, "start, goal and the static path to the goal keep this from walls", low=0.0
+    )
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ def _cog(n_static: int, n_dynamic: int) -> SimConfig:
             kind="cog", resolution_m=1.0, width_m=25.0, height_m=25.0, n_static=n_static
         ),
         agent=AgentConfig(
-            step_cells=1, min_start_goal_m=12.0, goal_tolerance_m=0.5, clearance_m=0.0
+            step_cells=1, min_start_goal_m=12.0, goal_tolerance_m=0.5, clearance_m=0.5
         ),
         people=PeopleConfig(n_dynamic=n_dynamic, plan_cell_m=1.0, substep_s=1.0),
         lidar=LidarConfig(),
@@ -55,7 +55,7 @@ def _mosang(
             dilation_cells=2,
         ),
         agent=AgentConfig(
-            step_cells=5, min_start_goal_m=min_start_goal_m, goal_tolerance_m=0.5, clearance_m=0.3
+            step_cells=5, min_start_goal_m=min_start_goal_m, goal_tolerance_m=0.5, clearance_m=0.5
         ),
         people=people,
         lidar=LidarConfig(),

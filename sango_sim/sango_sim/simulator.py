@@ -5,7 +5,6 @@ Pure numpy; the Gymnasium env, the ROS sim node and the CLI all drive this class
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,7 @@ from .actions import STAY, move_delta
 from .config import SimConfig
 from .errors import PlacementError
 from .pedestrians import Crowd
-from .planning.flow import FlowField
+from .planning.goal_path import GoalPath, path_mask
 from .sensors import Lidar
 from .worlds import BOUNDARY, FREE, GridMap, blueprint_to_cells, build_cog_cells, load_blueprint
 from .worlds.blueprint import resolve_blueprint
@@ -62,7 +61,7 @@ class Simulator:
         self.grid: GridMap
         self.crowd: Crowd
         self.lidar: Lidar
-        self.goal_field: FlowField
+        self.goal_path: GoalPath
         self.t = 0
         self.episode = -1
         self.reset(seed)
@@ -102,17 +101,17 @@ class Simulator:
     def _sample_start_goal(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         cfg = self.config.agent
         g = self.grid
-        free = ~g.occupied
-        rows, cols = np.nonzero(free)
+        mask = path_mask(g, cfg.clearance_m)
+        rows, cols = np.nonzero(mask)
+        if len(rows) < 2:
+            raise PlacementError(
+                f"agent.clearance_m: no free cell keeps {cfg.clearance_m:g} m from obstacles"
+            )
         centers = g.center_of(rows, cols)
-        clear, _ = g.obstacle_distance(centers)
-        ok = clear >= cfg.clearance_m
-        labels, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
         lab = labels[rows, cols]
-        cand = np.nonzero(ok)[0]
-        if len(cand) < 2:
-            raise PlacementError("agent: no free cell with the required clearance for start/goal")
-        for _ in range(500):
+        cand = np.arange(len(rows))
+        for _ in range(200):
             a = int(self.rng.choice(cand))
             same = cand[(lab[cand] == lab[a])]
             far = same[np.hypot(*(centers[same] - centers[a]).T) >= cfg.min_start_goal_m]
@@ -120,8 +119,8 @@ class Simulator:
                 continue
             b = int(self.rng.choice(far))
             start, goal = centers[a].copy(), centers[b].copy()
-            self.goal_field = FlowField(free, (int(rows[b]), int(cols[b])), None)
-            if np.isfinite(self.goal_field.dist[rows[a], cols[a]]):
+            self.goal_path = GoalPath(g, goal, cfg.clearance_m, mask)
+            if np.isfinite(self.goal_path.geodesic_m(start)):
                 return start, goal
         raise PlacementError(
             f"agent.min_start_goal_m: no reachable start/goal pair {cfg.min_start_goal_m:g} m "
@@ -187,19 +186,12 @@ class Simulator:
         return self.lidar.scan(self.agent_xy, self.crowd.pos, self.crowd.radius_m)
 
     def geodesic_to_goal(self, xy: NDArray[np.float64]) -> float:
-        """Shortest 8-connected free-space distance (m) from a point to the goal."""
-        r, c = self.grid.cell_of(xy)
-        return float(self.goal_field.dist[int(r[0]), int(c[0])]) * self.grid.resolution_m
+        """Static shortest-path distance (m) from a point to the goal (see GoalPath)."""
+        return self.goal_path.geodesic_m(xy)
 
-    def waypoint(self, lookahead_m: float = 2.0) -> NDArray[np.float64]:
+    def waypoint(self, lookahead_m: float = 1.0) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the static shortest path to the goal."""
-        hops = max(1, round(lookahead_m / self.grid.resolution_m))
-        r, c = self.grid.cell_of(self.agent_xy)
-        nr, nc = self.goal_field.next_cells(r, c, hops)
-        p = self.grid.center_of(nr, nc)[0]
-        if math.dist(p, self.goal_xy) < self.grid.resolution_m:
-            return self.goal_xy.copy()
-        return p
+        return self.goal_path.waypoint(self.agent_xy, lookahead_m)
 
     @property
     def name(self) -> str:

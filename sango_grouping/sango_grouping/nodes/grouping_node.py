@@ -33,7 +33,7 @@ from sango_msgs_py.parameters import (
 )
 from sango_msgs_py.qos import profile_for
 from sango_msgs_py.stamps import NS_PER_S
-from sango_sim.nodes import EXECUTORS, NodeStartError, run_node
+from sango_sim.nodes import EXECUTORS, NodeStartError, WarnThrottle, run_node
 from sango_sim.params import param, validate_fields
 
 WARN_EVERY_S = 2.0
@@ -111,6 +111,7 @@ class GroupingNode(Node):
         except ParameterStartError as exc:
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
+        self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
         self.obstacles: Obstacles | None = None
         self.odom: OdomData | None = None
         self.last_done_ns = -1
@@ -136,14 +137,11 @@ class GroupingNode(Node):
         self.tracker = GroupTracker(cfg)
         self.get_logger().info(f"parameters {sorted(changed)} set; group memory cleared")
 
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=WARN_EVERY_S)
-
     def _on_obstacles(self, msg: PointCloud2) -> None:
         try:
             self.obstacles = obstacles_from_msg(msg)
         except MessageError as exc:
-            self._warn(f"ignored: {exc}")
+            self._warn("obstacles", f"ignored: {exc}")
             return
         self._try_step()
 
@@ -151,7 +149,7 @@ class GroupingNode(Node):
         try:
             self.odom = odom_from_msg(msg)
         except MessageError as exc:
-            self._warn(f"ignored: {exc}")
+            self._warn("odom", f"ignored: {exc}")
             return
         self._try_step()
 
@@ -165,7 +163,7 @@ class GroupingNode(Node):
         try:
             groups, xy = group_step(self.tracker, obs, odom.xy, obs.stamp_ns / NS_PER_S)
         except (MessageError, ValueError) as exc:
-            self._warn(f"ignored step: {exc}")
+            self._warn("step", f"ignored step: {exc}")
             return
         self.last_done_ns = obs.stamp_ns
 

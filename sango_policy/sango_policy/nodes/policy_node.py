@@ -43,7 +43,7 @@ from sango_msgs_py.qos import profile_for
 from sango_msgs_py.scan import ScanData, scan_from_msg
 from sango_sim.actions import STAY
 from sango_sim.config import LidarConfig
-from sango_sim.nodes import EXECUTORS, NodeStartError, run_node
+from sango_sim.nodes import EXECUTORS, NodeStartError, WarnThrottle, run_node
 from sango_sim.params import from_dict, param, validate_fields
 from sango_sim.scenarios import SCENARIOS
 
@@ -168,6 +168,7 @@ class PolicyNode(Node):
         except ParameterStartError as exc:
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
+        self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
         self.model, self.policy_label = self._load_policy()
         self.map: MapData | None = None
         self.goal: GoalData | None = None
@@ -229,15 +230,12 @@ class PolicyNode(Node):
     ) -> None:
         self.cfg, self.obs_cfg = cfg
 
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=WARN_EVERY_S)
-
     # ------------------------------------------------------------------ inputs
     def _decode(self, what: str, fn: Any, msg: Any) -> Any:
         try:
             return fn(msg)
         except MessageError as exc:
-            self._warn(f"ignored {what}: {exc}")
+            self._warn(what, f"ignored {what}: {exc}")
             return None
 
     def _on_map(self, msg: OccupancyGrid) -> None:
@@ -299,7 +297,7 @@ class PolicyNode(Node):
             return
         self.last_complete_wall = time.monotonic()
         if self.map is None or self.goal is None or self.goal.stamp_ns != self.map.stamp_ns:
-            self._warn("waiting for the map and goal_pose of the current episode")
+            self._warn("episode", "waiting for the map and goal_pose of the current episode")
             return
         if not self.cfg.grouping:
             self._decide(stamp, None)
@@ -347,7 +345,7 @@ class PolicyNode(Node):
                 action, _ = self.model.predict(ob, deterministic=True)
                 move = int(action)
         except (ValueError, IndexError) as exc:  # inconsistent inputs (map vs. pose, sizes)
-            self._warn(f"step {stamp} not decided: {type(exc).__name__}: {exc}")
+            self._warn("decide", f"step {stamp} not decided: {type(exc).__name__}: {exc}")
             return
         self._publish(move, stamp)
 
@@ -373,7 +371,7 @@ class PolicyNode(Node):
         last = self.last_complete_wall
         if last is None or now - last > self.cfg.input_timeout_s:
             age = "none yet" if last is None else f"{now - last:.1f} s ago"
-            self._warn(f"inputs stale (last complete step: {age}): publishing STAY")
+            self._warn("stale", f"inputs stale (last complete step: {age}): publishing STAY")
             self._publish(STAY, None)
 
 

@@ -9,10 +9,37 @@ read-only ``executor`` parameter picks: ``single`` (SingleThreadedExecutor) or `
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
 EXECUTORS = ("single", "events")
+
+
+class WarnThrottle:
+    """Warnings at most once per ``period_s`` per kind, counting the ones held back.
+
+    rclpy's ``throttle_duration_sec`` throttles per call site, so one helper logging every
+    kind of bad input would hide all kinds but the first.
+    """
+
+    def __init__(self, logger: Any, period_s: float = 2.0) -> None:
+        self.logger = logger
+        self.period_s = period_s
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def __call__(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        last = self._last.get(kind)
+        if last is not None and now - last < self.period_s:
+            self._held[kind] = self._held.get(kind, 0) + 1
+            return
+        held = self._held.pop(kind, 0)
+        self._last[kind] = now
+        self.logger.warning(
+            text + (f" ({held} more like it since the last warning)" if held else "")
+        )
 
 
 class NodeStartError(Exception):
@@ -49,15 +76,15 @@ def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None =
         rclpy.spin(node, executor=make_executor(node.executor_kind))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except NodeStartError as exc:
+        rclpy.logging.get_logger(name).error(f"error: {exc}")
+        sys.stderr.flush()
+        code = 2
     except Exception:
         if rclpy.ok():
             raise
         # Shutdown (SIGINT, SIGTERM) raced with a callback that was still publishing: a
         # normal stop, not a failure.
-    except NodeStartError as exc:
-        rclpy.logging.get_logger(name).error(f"error: {exc}")
-        sys.stderr.flush()
-        code = 2
     finally:
         if node is not None:
             node.destroy_node()

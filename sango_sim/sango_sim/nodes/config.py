@@ -55,6 +55,9 @@ class SimNodeConfig:
     )
     auto_reset: bool = param(True, "start the next episode as soon as one ends")
     max_episodes: int = param(0, "pause after this many finished episodes (0: never pause)", low=0)
+    pause_after_steps: int = param(
+        0, "pause after this many steps since the last resume (0: never; for benchmarks)", low=0
+    )
     publish_clock: bool = param(True, "publish the simulated time on /clock", read_only=True)
     executor: str = param(
         "single",

@@ -54,10 +54,11 @@ from ..config import SimConfig
 from ..params import from_dict
 from ..scenarios import get_scenario
 from ..simulator import Simulator
-from . import NodeStartError, run_node
+from . import NodeStartError, WarnThrottle, run_node
 from .config import SimNodeConfig
 
 WARN_EVERY_S = 2.0
+UNANSWERED_KEPT = 50
 
 
 def episode_messages(sim: Simulator, stamp_ns: int) -> tuple[OccupancyGrid, PoseStamped]:
@@ -103,6 +104,7 @@ class SimNode(Node):
         except ParameterStartError as exc:
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
+        self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
         self._pending_sim_cfg: SimConfig | None = None
         self.world = SangoWorld(self.sim_cfg, seed=self.cfg.seed)
         self.episode = 0
@@ -116,7 +118,7 @@ class SimNode(Node):
         self.state_published = False  # the current step's state is out; a command may come
         self.fresh_move: int | None = None
         self.publish_wall_ns = 0
-        self.answered = False
+        self.unanswered: dict[int, int] = {}  # stamp -> wall ns it was published, recent steps
         self._reset_stats()
 
         p = self.create_publisher
@@ -239,6 +241,9 @@ class SimNode(Node):
         self.stat_steps += 1
         self.clock_ns += self.dt_ns
         self._publish_state()
+        if self.cfg.pause_after_steps and self.stat_steps >= self.cfg.pause_after_steps:
+            self.running = False
+            self._publish_stats()
         if info.reached_goal:
             self._finish_episode("goal")
         elif info.timeout:
@@ -251,7 +256,9 @@ class SimNode(Node):
         self.prev_xy = sim.agent_xy.copy()
         odom, scan, obstacles = state_messages(sim, vel, ns)
         self.publish_wall_ns = time.monotonic_ns()
-        self.answered = False
+        self.unanswered[ns] = self.publish_wall_ns
+        while len(self.unanswered) > UNANSWERED_KEPT:
+            del self.unanswered[next(iter(self.unanswered))]
         self.pub_odom.publish(odom)
         self.pub_scan.publish(scan)
         self.pub_obstacles.publish(obstacles)
@@ -264,7 +271,7 @@ class SimNode(Node):
         try:
             move = move_from_msg(msg)
         except MessageError as exc:
-            self.get_logger().warning(f"ignored: {exc}", throttle_duration_sec=WARN_EVERY_S)
+            self._warn("cmd_move", f"ignored: {exc}")
             return
         if not (self.running and self.state_published):
             return
@@ -274,11 +281,12 @@ class SimNode(Node):
 
     def _on_move_stamp(self, msg: Header) -> None:
         ns = move_stamp_from_msg(msg)
-        if ns == self.clock_ns and not self.answered and self.state_published:
-            self.answered = True
-            self.latencies_ms.append((time.monotonic_ns() - self.publish_wall_ns) / 1e6)
-        else:
-            self.stat_late += 1
+        sent = self.unanswered.pop(ns, None)
+        if sent is None:
+            return  # not a step of this run (or answered twice)
+        self.latencies_ms.append((time.monotonic_ns() - sent) / 1e6)
+        if ns != self.clock_ns:
+            self.stat_late += 1  # answered after the next step was out
 
     # ------------------------------------------------------------------ services
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
@@ -294,9 +302,9 @@ class SimNode(Node):
             self.running = False
             self._publish_stats()
         else:
+            # A command that answered the last step before the pause still applies to it.
             self._reset_stats()
             self.running = True
-            self.fresh_move = None
             if self.cfg.max_episodes and self.episodes_done >= self.cfg.max_episodes:
                 self.episodes_done = 0
         response.success = True
@@ -309,6 +317,7 @@ class SimNode(Node):
         self.stat_missed = 0
         self.stat_commanded = 0
         self.stat_late = 0
+        self.unanswered.clear()
         self.latencies_ms: list[float] = []
         self.stats_since = time.monotonic()
 

@@ -1,0 +1,234 @@
+"""The three nodes as real processes over DDS (loopback, private domain): the closed loop
+works, and faults (stale inputs, killed nodes, malformed messages) are survived."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import signal
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from nav_msgs.msg import OccupancyGrid, Odometry
+from sensor_msgs.msg import LaserScan, PointCloud2
+from std_msgs.msg import Header, String, UInt8
+from std_srvs.srv import SetBool, Trigger
+
+from sango_msgs_py import MessageError, names
+from sango_msgs_py.grid_map import map_to_msg
+from sango_msgs_py.groups import groups_from_msg
+from sango_msgs_py.obstacles import obstacles_to_msg
+from sango_msgs_py.odom import odom_from_msg, odom_to_msg
+from sango_msgs_py.qos import profile_for
+from sango_msgs_py.scan import scan_to_msg
+from sango_policy.ros_graph import (
+    RosGraph,
+    grouping_node,
+    installed_executable,
+    policy_node,
+    sim_node,
+    workspace_env,
+)
+
+pytestmark = pytest.mark.ros
+
+STARTUP_S = 90.0  # two trainings share the two cores; node start-up can be slow
+#: env-1 without people: the greedy fallback walks the waypoint path without getting stuck.
+EMPTY_WORLD = {"people.n_dynamic": 0}
+STAY = 8
+
+
+class Tap:
+    """What the graph publishes, collected by the graph's observer node."""
+
+    def __init__(self, graph: RosGraph) -> None:
+        self.graph = graph
+        self.odom: list[tuple[int, tuple[float, float]]] = []
+        self.moves: list[tuple[float, int]] = []
+        self.echoes: list[int] = []
+        self.groups: list[Any] = []
+        self.stats: dict[str, Any] = {}
+        obs = graph.observer
+        self._subs = [
+            obs.create_subscription(Odometry, names.ODOM, self._on_odom, profile_for(names.ODOM)),
+            obs.create_subscription(UInt8, names.CMD_MOVE, self._on_move, 10),
+            obs.create_subscription(Header, names.CMD_MOVE_STAMP,
+                                    lambda m: self.echoes.append(m.stamp.sec), 10),
+            obs.create_subscription(PointCloud2, names.GROUPS, self._on_groups, 10),
+            obs.create_subscription(String, "/sim_node/loop_stats",
+                                    lambda m: self.stats.update(json.loads(m.data)), 10),
+        ]  # fmt: skip
+
+    def _on_odom(self, msg: Odometry) -> None:
+        with contextlib.suppress(MessageError):  # the malformed-input test sends bad ones
+            o = odom_from_msg(msg)
+            self.odom.append((o.stamp_ns, (float(o.xy[0]), float(o.xy[1]))))
+
+    def _on_groups(self, msg: PointCloud2) -> None:
+        with contextlib.suppress(MessageError):
+            self.groups.append(groups_from_msg(msg))
+
+    def _on_move(self, msg: UInt8) -> None:
+        self.moves.append((time.monotonic(), int(msg.data)))
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.graph.check_alive()
+            self.graph.spin_once(0.05)
+
+    def wait(self, done: Any, timeout_s: float, what: str) -> None:
+        self.graph.wait_for(done, timeout_s, what)
+
+    def moved_since(self, k: int) -> bool:
+        return len({xy for _, xy in self.odom[k:]}) > 1
+
+
+@pytest.fixture
+def graph() -> Iterator[RosGraph]:
+    g = RosGraph()
+    g.start_observer()
+    try:
+        yield g
+    finally:
+        codes = g.stop()
+        for name, proc in g.procs.items():
+            assert proc.poll() is not None, f"{name} still running"
+        del codes
+
+
+def _loop(graph: RosGraph, **sim: Any) -> Tap:
+    graph.start_node(sim_node(rate_hz=20.0, **{**EMPTY_WORLD, **sim}))
+    graph.start_node(grouping_node())
+    graph.start_node(policy_node(policy="greedy", input_timeout_s=0.5))
+    graph.wait_connected(STARTUP_S)
+    return Tap(graph)
+
+
+def test_installed_executable_runs_after_sourcing_setup() -> None:
+    exe = installed_executable("sango_sim", "sim_node")
+    if exe is None or not workspace_env():
+        pytest.skip("ros_ws is not built (bash ros_ws/build.sh)")
+    g = RosGraph([sim_node(autostart=False)])
+    try:
+        g.start()
+        g.wait_connected(STARTUP_S)
+        assert "sim_node" in g.log_text("sim_node") or g.node_connected("sim_node")
+    finally:
+        codes = g.stop()
+    assert codes["sim_node"] == 0
+
+
+def test_closed_loop_moves_the_robot_and_groups_match_steps(graph: RosGraph) -> None:
+    tap = _loop(graph, **{"people.n_dynamic": 20})
+    tap.wait(lambda: len(tap.odom) > 30 and tap.moved_since(0), 60, "the robot to move")
+    tap.wait(lambda: tap.stats.get("commanded", 0) > 10, 10, "commands to reach the sim")
+    odom_stamps = {s for s, _ in tap.odom}
+    assert tap.groups and all(g.stamp_ns in odom_stamps for g in tap.groups[-5:])
+    assert tap.echoes, "the policy echoes the stamp of each step it answers"
+    moves = [m for _, m in tap.moves]
+    assert set(moves) - {STAY}, "the greedy policy should move"
+
+
+def test_stale_inputs_make_the_policy_publish_stay(graph: RosGraph) -> None:
+    tap = _loop(graph)
+    tap.wait(lambda: tap.stats.get("commanded", 0) > 5, 60, "the loop to run")
+    graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=True))
+    tap.spin(1.0)  # longer than input_timeout_s = 0.5
+    since = time.monotonic()
+    tap.spin(1.0)
+    late = [m for t, m in tap.moves if t > since]
+    assert len(late) >= 3 and set(late) == {STAY}
+    graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+    k = len(tap.odom)
+    tap.wait(lambda: tap.moved_since(k), 30, "the robot to move again")
+    assert "inputs stale" in graph.log_text("policy_node")
+
+
+def test_killed_policy_sim_keeps_stepping_agent_stands_restart_moves(graph: RosGraph) -> None:
+    tap = _loop(graph)
+    tap.wait(lambda: tap.moved_since(0), 60, "the robot to move")
+    graph.stop_node("policy_node", signal.SIGKILL)
+    tap.spin(0.5)  # commands in flight land
+    k = len(tap.odom)
+    tap.spin(1.5)
+    assert len(tap.odom) - k >= 10, "the sim keeps stepping without a policy"
+    assert not tap.moved_since(k), "with no commands the agent stays"
+    graph.start_node(policy_node(policy="greedy", input_timeout_s=0.5))
+    graph.wait_connected(STARTUP_S, nodes=["policy_node"])
+    k = len(tap.odom)
+    tap.wait(lambda: tap.moved_since(k), 60, "the robot to move with the new policy")
+
+
+def test_killed_grouping_policy_falls_back_then_recovers(graph: RosGraph) -> None:
+    tap = _loop(graph, **{"people.n_dynamic": 20})
+    tap.wait(lambda: len(tap.echoes) > 10, 60, "the loop to run")
+    graph.stop_node("grouping_node", signal.SIGKILL)
+    tap.wait(lambda: "individuals" in graph.log_text("policy_node"), 30, "the fallback")
+    n = len(tap.echoes)
+    tap.wait(lambda: len(tap.echoes) > n + 10, 30, "decisions without groups")
+    graph.start_node(grouping_node())
+    tap.wait(lambda: "groups are back" in graph.log_text("policy_node"), 60, "groups again")
+
+
+def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None:
+    tap = _loop(graph, **{"people.n_dynamic": 10})
+    tap.wait(lambda: len(tap.echoes) > 5, 60, "the loop to run")
+    obs = graph.observer
+    pub_scan = obs.create_publisher(LaserScan, names.SCAN, profile_for(names.SCAN))
+    pub_odom = obs.create_publisher(Odometry, names.ODOM, profile_for(names.ODOM))
+    pub_obst = obs.create_publisher(PointCloud2, names.OBSTACLES, profile_for(names.OBSTACLES))
+    pub_groups = obs.create_publisher(PointCloud2, names.GROUPS, profile_for(names.GROUPS))
+    pub_move = obs.create_publisher(UInt8, names.CMD_MOVE, profile_for(names.CMD_MOVE))
+    pub_map = obs.create_publisher(OccupancyGrid, "/bad/map", profile_for(names.MAP))
+    tap.spin(1.0)  # discovery
+    nan_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)
+    nan_scan.ranges[3] = math.nan
+    empty_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)
+    empty_scan.ranges = []
+    wrong_frame = scan_to_msg(np.full(360, 2.0), 8.0, 10**12, frame_id="laser")
+    bad_odom = odom_to_msg(np.array([math.nan, 1.0]), np.zeros(2), 10**12)
+    wrong_odom = odom_to_msg(np.array([1.0, 1.0]), np.zeros(2), 10**12)
+    wrong_odom.header.frame_id = "odom"
+    empty_cloud = PointCloud2()
+    empty_cloud.header.frame_id = names.MAP_FRAME
+    nan_people = obstacles_to_msg(np.array([[math.nan, 0.0]]), np.zeros((1, 2)), 0.3, 10**12)
+    for _ in range(3):
+        for pub, msg in ((pub_scan, nan_scan), (pub_scan, empty_scan), (pub_scan, wrong_frame),
+                         (pub_odom, bad_odom), (pub_odom, wrong_odom), (pub_obst, empty_cloud),
+                         (pub_obst, nan_people), (pub_groups, empty_cloud),
+                         (pub_move, UInt8(data=42)),
+                         (pub_map, map_to_msg(np.zeros((2, 2)), 0.1, 0))):  # fmt: skip
+            pub.publish(msg)
+        tap.spin(0.2)
+    n = len(tap.echoes)
+    tap.wait(lambda: len(tap.echoes) > n + 10, 30, "the loop to go on after bad input")
+    graph.check_alive()
+    logs = {n: graph.log_text(n) for n in ("sim_node", "grouping_node", "policy_node")}
+    # one warning per kind of input per 2 s (the later ones are counted, not printed)
+    for kind in ("scan", "odom", "obstacles", "groups"):
+        assert f"ignored {kind}: " in logs["policy_node"], kind
+    assert "1 of 360 ranges are NaN" in logs["policy_node"]
+    assert "ignored: obstacles: missing fields" in logs["grouping_node"]
+    assert "ignored: odom: position is not finite" in logs["grouping_node"]
+    assert "0..8, got 42" in logs["sim_node"]
+    assert all("Traceback" not in text for text in logs.values())
+
+
+def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
+    graph.start_node(sim_node(rate_hz=20.0, seed=7))  # no policy: the robot stays (STAY)
+    graph.wait_connected(STARTUP_S)
+    tap = Tap(graph)
+    records: list[dict[str, Any]] = []
+    with graph.subscription(String, names.EPISODE, lambda m: records.append(json.loads(m.data))):
+        tap.wait(lambda: len(tap.odom) > 5, 60, "steps")
+        reply = graph.call(Trigger, "/sim_node/reset", Trigger.Request())
+        assert reply.success and reply.message == "episode 1, seed 8"
+        tap.wait(lambda: records, 10, "the reset record")
+    assert records[0]["outcome"] == "reset" and records[0]["seed"] == 7
+    assert records[0]["steps"] >= 5 and records[0]["metrics"]["success_pct"] == 0.0
+    assert not tap.moved_since(0)

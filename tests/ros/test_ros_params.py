@@ -1,0 +1,132 @@
+"""Parameters come from the config dataclasses; invalid values are refused with a reason at
+start (the node exits with status 2) and at runtime (set_parameters fails, nothing applied)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+
+from sango_grouping import GroupingConfig
+from sango_msgs_py.parameters import attribute_docs, specs_from_dataclass
+from sango_policy.ros_graph import RosGraph, grouping_node, policy_node, sim_node
+from sango_sim.config import SimConfig
+from sango_sim.nodes.config import SimNodeConfig
+
+pytestmark = pytest.mark.ros
+
+
+def _value(v: Any) -> ParameterValue:
+    if isinstance(v, bool):
+        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=v)
+    if isinstance(v, int):
+        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=v)
+    if isinstance(v, float):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=v)
+    return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=v)
+
+
+def _set(graph: RosGraph, node: str, **values: Any) -> list[Any]:
+    req = SetParameters.Request(
+        parameters=[
+            Parameter(name=k.replace("__", "."), value=_value(v)) for k, v in values.items()
+        ]
+    )
+    return graph.call(SetParameters, f"/{node}/set_parameters", req).results
+
+
+def _get(graph: RosGraph, node: str, name: str) -> ParameterValue:
+    req = GetParameters.Request(names=[name])
+    return graph.call(GetParameters, f"/{node}/get_parameters", req).values[0]
+
+
+@pytest.fixture(scope="module")
+def graph() -> Iterator[RosGraph]:
+    g = RosGraph([sim_node(autostart=False), grouping_node(), policy_node(policy="greedy")])
+    try:
+        g.start()
+        g.wait_connected(90.0)
+        yield g
+    finally:
+        g.stop()
+
+
+def test_specs_follow_the_dataclasses() -> None:
+    sim = {s.name: s for s in specs_from_dataclass(SimConfig)}
+    assert sim["people.n_dynamic"].doc == "number of people"
+    assert sim["world.resolution_m"].read_only and not sim["people.n_dynamic"].read_only
+    d = sim["lidar.range_m"].descriptor()
+    assert d.floating_point_range[0].from_value == 0.0 and "> 0.0" in d.additional_constraints
+    node = {s.name: s for s in specs_from_dataclass(SimNodeConfig)}
+    assert "env-1" in node["scenario"].descriptor().additional_constraints
+    docs = attribute_docs(GroupingConfig)
+    assert docs["eps_m"].startswith("DBSCAN neighbourhood radius")
+
+
+def test_runtime_rejections_name_the_parameter(graph: RosGraph) -> None:
+    r = _set(graph, "sim_node", rate_hz=-1.0)[0]
+    assert not r.successful and "rate_hz" in r.reason
+    r = _set(graph, "sim_node", people__speed_min_mps=5.0)[0]  # > speed_max_mps: cross-field
+    assert not r.successful and "speed_min_mps" in r.reason
+    r = _set(graph, "sim_node", world__resolution_m=0.5)[0]
+    assert not r.successful and "read-only" in r.reason.lower()
+    r = _set(graph, "sim_node", scenario="nowhere")[0]
+    assert not r.successful
+    r = _set(graph, "grouping_node", eps_m=-1.0)[0]
+    assert not r.successful and "eps_m" in r.reason
+    r = _set(graph, "grouping_node", min_samples=0)[0]
+    assert not r.successful and "min_samples" in r.reason
+    r = _set(graph, "policy_node", input_timeout_s=0.0)[0]
+    assert not r.successful and "input_timeout_s" in r.reason
+    r = _set(graph, "policy_node", observation__k_people=3)[0]
+    assert not r.successful  # the model's sizes are read-only
+    assert _get(graph, "sim_node", "rate_hz").double_value == 10.0
+    assert _get(graph, "grouping_node", "eps_m").double_value == 1.5
+    graph.check_alive()
+
+
+def test_runtime_changes_apply(graph: RosGraph) -> None:
+    assert _set(graph, "sim_node", rate_hz=15.0)[0].successful
+    assert _get(graph, "sim_node", "rate_hz").double_value == 15.0
+    assert _set(graph, "grouping_node", eps_m=1.2, min_samples=2)[0].successful
+    assert _get(graph, "grouping_node", "min_samples").integer_value == 2
+    assert _set(graph, "sim_node", people__n_dynamic=5)[0].successful
+    time.sleep(0.2)
+    assert "apply at the next episode" in graph.log_text("sim_node")
+    assert "group memory cleared" in graph.log_text("grouping_node")
+
+
+def test_descriptors_are_served(graph: RosGraph) -> None:
+    req = DescribeParameters.Request(names=["people.n_dynamic", "executor"])
+    d = graph.call(DescribeParameters, "/sim_node/describe_parameters", req).descriptors
+    assert d[0].description == "number of people" and d[0].integer_range[0].from_value == 0
+    assert d[1].read_only and "events" in d[1].additional_constraints
+
+
+@pytest.mark.parametrize(
+    ("spec", "needle"),
+    [
+        (sim_node(rate_hz=-5.0), "rate_hz"),
+        (sim_node(rate_hz=5), "rate_hz must be a float"),
+        (sim_node(**{"people.speed_min_mps": 3.0}), "speed_min_mps"),
+        (grouping_node(backend="gpu"), "backend"),
+        (policy_node(scenario="cog-simple"), "no trained model"),
+        (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "model file not found"),
+    ],
+)
+def test_invalid_start_values_refuse_to_start(spec: Any, needle: str) -> None:
+    g = RosGraph([spec])
+    try:
+        g.start()
+        proc = g.procs[spec.node_name]
+        code = proc.wait(timeout=90)
+        text = g.log_text(spec.node_name)
+    finally:
+        g.stop()
+    assert code == 2, text
+    assert "error: " in text and needle in text, text
+    assert "Traceback" not in text

@@ -24,6 +24,8 @@ demo: $(STAMP)
 lint: $(STAMP)
 	.venv/bin/ruff check .
 	.venv/bin/ruff format --check .
+	.venv/bin/mypy sango_sim/sango_sim sango_grouping/sango_grouping sango_policy/sango_policy \
+		--exclude 'nodes|ros_|cli|node_observation'
 
 ros-build: $(STAMP)
 	bash ros_ws/build.sh

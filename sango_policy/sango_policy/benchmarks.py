@@ -73,7 +73,7 @@ class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
     def __init__(self, space: gym.spaces.Dict) -> None:
         self.observation_space = space
         self.action_space = gym.spaces.Discrete(9)
-        self._obs = {k: np.zeros(s.shape, dtype=np.float32) for k, s in space.spaces.items()}
+        self._obs = {k: np.zeros(s.shape or (), dtype=np.float32) for k, s in space.spaces.items()}
         self._t = 0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:

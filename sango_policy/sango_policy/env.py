@@ -16,7 +16,7 @@ from .reward import RewardConfig
 from .world import SangoWorld, WorldConfig
 
 
-class SangoEnv(gym.Env[dict[str, NDArray[np.float32]], np.int64]):
+class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     """Socially aware navigation among (grouped) people with king's moves.
 
     ## Action space

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -72,7 +73,7 @@ def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict
     def box(n: int, low: float = -1.0) -> gym.spaces.Box:
         return gym.spaces.Box(low=low, high=1.0, shape=(n,), dtype=np.float32)
 
-    spaces = {
+    spaces: dict[str, gym.Space[Any]] = {
         "agent": box(2, 0.0),
         "goal": box(3),
         "waypoint": box(2),

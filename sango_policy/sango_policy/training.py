@@ -158,6 +158,7 @@ def train(
             tensorboard_log=str(out / "tb"),
             verbose=0,
         )
+    every = cfg.checkpoint_every
     log = _EpisodeLogger(out / "episodes.csv")
     meta = {
         "scenarios": list(scenarios),
@@ -176,10 +177,8 @@ def train(
                     log.row(self.num_timesteps, info.get("scenario", scenarios[0]), m)
                     for k in ("discomfort", "group_intrusion_pct", "success"):
                         self.logger.record_mean(f"sango/{k}", m[k])
-            if (
-                self.num_timesteps // cfg.checkpoint_every
-                != (self.num_timesteps - self.training_env.num_envs) // cfg.checkpoint_every
-            ):
+            n = self.num_timesteps
+            if n // every != (n - self.training_env.num_envs) // every:
                 _atomic_save(self.model, ckpt)
                 log.f.flush()
             return True

@@ -80,7 +80,7 @@ def _field_types(cls: type) -> dict[str, Any]:
 
 def _coerce(name: str, tp: Any, value: Any) -> Any:
     origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):
@@ -112,8 +112,8 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{name} must be a list, got {value!r}")
-        args = typing.get_args(tp)
-        inner = args[0] if args else float
+        targs = typing.get_args(tp)
+        inner: Any = targs[0] if targs else float
         return tuple(_coerce(f"{name}[{i}]", inner, v) for i, v in enumerate(value))
     return value
 
@@ -156,7 +156,7 @@ def to_dict(obj: Any) -> dict[str, Any]:
     """Nested plain dict of a config dataclass (tuples become lists, for YAML)."""
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
+        v: Any = getattr(obj, f.name)
         if dataclasses.is_dataclass(v):
             out[f.name] = to_dict(v)
         elif isinstance(v, tuple):

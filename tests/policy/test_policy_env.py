@@ -86,3 +86,20 @@ def test_truncated_at_horizon_terminated_at_goal() -> None:
     env.world.sim.agent_xy = env.world.sim.goal_xy + np.array([0.0, 1.0])
     _, r, te, tr, _ = env.step(1)  # down onto the goal
     assert te and not tr and r > 2000
+
+
+@pytest.mark.parametrize("scenario", ["env-2", "env-3"])
+def test_waypoint_alone_leads_to_the_goal(scenario) -> None:
+    """Following only obs["waypoint"] through rooms and corridors reaches the goal: the static
+    path keeps clearance, so the king-move lattice never gets stuck on a corner."""
+    from sango_sim.actions import action_towards
+
+    env = SangoEnv(scenario=scenario)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(env.world.sim.config.tau):
+            wp = obs["waypoint"]
+            obs, _, te, tr, _ = env.step(action_towards(float(wp[0]), float(wp[1])))
+            if te or tr:
+                break
+        assert te, (scenario, seed)

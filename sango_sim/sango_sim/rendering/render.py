@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,7 +39,7 @@ class Renderer:
         self.plt = plt
         self.mode = mode
         self.dpi = dpi
-        self.fig = None
+        self.fig: Any = None
 
     def draw(
         self,
@@ -104,7 +105,7 @@ class Renderer:
             self.fig = None
 
 
-def save_animation(frames: list[NDArray[np.uint8]], out: str | Path, fps: int = 8) -> Path:
+def save_animation(frames: list[Any], out: str | Path, fps: int = 8) -> Path:
     """Write frames to ``.gif`` or ``.mp4``; the suffix picks the format."""
     import imageio.v2 as imageio
 

@@ -19,7 +19,9 @@ class Lidar:
     def __init__(self, cfg: LidarConfig, grid: GridMap) -> None:
         self.cfg = cfg
         self.grid = grid
-        self.angles: NDArray[np.float64] = np.arange(cfg.n_beams) * (2 * np.pi / cfg.n_beams)
+        self.angles: NDArray[np.float64] = np.arange(cfg.n_beams, dtype=np.float64) * (
+            2 * np.pi / cfg.n_beams
+        )
         self.dirs = np.stack([np.cos(self.angles), np.sin(self.angles)], axis=1)
         step = grid.resolution_m / 2
         self.radii = np.arange(step, cfg.range_m + step, step)

@@ -10,7 +10,7 @@ from typing import Any
 from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator
 
-from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent
+from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent, WaypointAgent
 from .agents.ppo import PpoAgent
 from .errors import PolicyError
 from .metrics import EpisodeStats
@@ -18,7 +18,7 @@ from .models import shipped_model_path
 from .observation import ObservationConfig, observation_space
 from .world import SangoWorld, WorldConfig
 
-BASELINES = ("random", "greedy", "astar")
+BASELINES = ("random", "greedy", "astar", "waypoint")
 
 
 @dataclass
@@ -54,6 +54,8 @@ def make_agent(
         return GreedyAgent(), "greedy"
     if policy == "astar":
         return AstarAgent(), "astar"
+    if policy == "waypoint":
+        return WaypointAgent(), "waypoint"
     space = observation_space(ObservationConfig(), grouping)
     return PpoAgent(policy, space), Path(policy).name
 

@@ -38,6 +38,10 @@ class TrainConfig:
     net_arch: tuple[int, ...] = param((128, 128), "hidden layers of policy and value nets")
     normalize_reward: bool = param(True, "scale rewards by a running return std (training only)")
     checkpoint_every: int = param(20_000, "env steps between checkpoints", low=1)
+    bc_demo_steps: int = param(
+        30_000, "behaviour-cloning warm start: demonstration steps (0 = from scratch)", low=0
+    )
+    bc_epochs: int = param(8, "behaviour-cloning epochs over the demonstrations", low=1)
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
@@ -159,6 +163,14 @@ def train(
             verbose=0,
         )
     every = cfg.checkpoint_every
+    if start_from is None and cfg.bc_demo_steps > 0:
+        from .pretrain import behaviour_clone, collect_demos
+
+        demo_obs, demo_act = collect_demos(scenarios, grouping, cfg.bc_demo_steps, seed)
+        acc = behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)
+        (out / "bc.json").write_text(
+            json.dumps({"demo_steps": len(demo_act), "epochs": cfg.bc_epochs, "accuracy": acc})
+        )
     log = _EpisodeLogger(out / "episodes.csv")
     meta = {
         "scenarios": list(scenarios),

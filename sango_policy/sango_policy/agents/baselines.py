@@ -102,3 +102,26 @@ class AstarAgent:
             if _safe(sim, a, self.margin_m):
                 return a
         return STAY
+
+
+class WaypointAgent:
+    """Follows the static path's look-ahead waypoint; takes the best-aligned safe move.
+
+    The demonstrator for the behaviour-cloning warm start of PPO (it sees the simulator, the
+    student sees only its observation)."""
+
+    name = "waypoint"
+
+    def __init__(self, margin_m: float = 0.15, lookahead_m: float = 1.0) -> None:
+        self.margin_m = margin_m
+        self.lookahead_m = lookahead_m
+
+    def reset(self, sim: Simulator) -> None:
+        pass
+
+    def act(self, sim: Simulator, groups: object = None) -> int:
+        target = sim.waypoint(self.lookahead_m)
+        for a in _ranked_moves(sim, target)[:3]:
+            if _safe(sim, a, self.margin_m):
+                return a
+        return STAY

@@ -4,9 +4,9 @@ The Gymnasium env builds an :class:`ObservationInput` from a Simulator
 (``sango_policy.world.observation_input``); the policy node builds the same from ``map``,
 ``goal_pose``, ``odom``, ``scan``, ``obstacles`` and ``groups`` here, computing what the
 topics do not carry exactly as the simulator does: the static-only scan (the same ray
-caster on the same grid), the waypoint 2 m along the static shortest path (the same flow
-field), and the people in view (centre distance <= ``view_range_m``). A test proves both
-give identical observations for the same state.
+caster on the same grid), the waypoint along the static shortest path (the same
+:class:`sango_sim.planning.goal_path.GoalPath`), and the people in view (centre distance
+<= ``view_range_m``). A test proves both give identical observations for the same state.
 """
 
 from __future__ import annotations
@@ -20,22 +20,20 @@ from numpy.typing import NDArray
 from sango_grouping.groups import Group
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.config import LidarConfig
-from sango_sim.planning.flow import FlowField
+from sango_sim.planning.goal_path import GoalPath
 from sango_sim.sensors import Lidar
-from sango_sim.worlds.grid import FREE, GridMap
+from sango_sim.worlds.grid import GridMap
 
 from .observation import ObservationInput
 from .world import group_views
 
-WAYPOINT_LOOKAHEAD_M = 2.0
-"""As ``Simulator.waypoint``'s default."""
-
 
 class StaticWorld:
-    """What the policy derives once per map and goal: grid, ray caster and flow field.
+    """What the policy derives once per map and goal: grid, ray caster and goal path.
 
-    ``reuse`` shares the grid and ray caster of a previous StaticWorld on the same cells and
-    beam geometry, so a new goal only costs the flow field.
+    ``clearance_m`` is the simulator's ``agent.clearance_m`` (the path keeps it from walls).
+    ``reuse`` shares the grid, ray caster and corridor mask of a previous StaticWorld on the
+    same cells, beams and clearance, so a new goal only costs the distance field.
     """
 
     def __init__(
@@ -45,23 +43,30 @@ class StaticWorld:
         goal_xy: NDArray[np.float64],
         n_beams: int,
         range_m: float,
+        clearance_m: float,
         reuse: StaticWorld | None = None,
     ) -> None:
-        cells = np.asarray(cells, dtype=np.int8)
+        cells8: NDArray[np.int8] = np.asarray(cells, dtype=np.int8)
+        self.grid: GridMap
+        self.lidar: Lidar
+        self.goal_path: GoalPath
         self.goal_xy = np.asarray(goal_xy, dtype=np.float64).copy()
         self.n_beams, self.range_m = int(n_beams), float(range_m)
+        self.clearance_m = float(clearance_m)
+        mask = None
         if (
             reuse is not None
             and reuse.grid.resolution_m == resolution_m
             and (reuse.n_beams, reuse.range_m) == (self.n_beams, self.range_m)
-            and np.array_equal(reuse.grid.cells, cells)
+            and np.array_equal(reuse.grid.cells, cells8)
         ):
             self.grid, self.lidar = reuse.grid, reuse.lidar
+            if reuse.clearance_m == self.clearance_m:
+                mask = reuse.goal_path.mask
         else:
-            self.grid = GridMap(cells, resolution_m)
+            self.grid = GridMap(cells8, resolution_m)
             self.lidar = Lidar(LidarConfig(n_beams=self.n_beams, range_m=self.range_m), self.grid)
-        r, c = self.grid.cell_of(self.goal_xy)
-        self.goal_field = FlowField(self.grid.cells == FREE, (int(r[0]), int(c[0])), None)
+        self.goal_path = GoalPath(self.grid, self.goal_xy, self.clearance_m, mask)
 
     @property
     def world_size_m(self) -> tuple[float, float]:
@@ -71,17 +76,9 @@ class StaticWorld:
         """Ranges against walls and static obstacles only (``Simulator.last_static_scan``)."""
         return self.lidar.grid_ranges(agent_xy)
 
-    def waypoint(
-        self, agent_xy: NDArray[np.float64], lookahead_m: float = WAYPOINT_LOOKAHEAD_M
-    ) -> NDArray[np.float64]:
+    def waypoint(self, agent_xy: NDArray[np.float64], lookahead_m: float) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the static shortest path (``Simulator.waypoint``)."""
-        hops = max(1, round(lookahead_m / self.grid.resolution_m))
-        r, c = self.grid.cell_of(agent_xy)
-        nr, nc = self.goal_field.next_cells(r, c, hops)
-        p = self.grid.center_of(nr, nc)[0]
-        if math.dist(p, self.goal_xy) < self.grid.resolution_m:
-            return np.asarray(self.goal_xy, dtype=np.float64).copy()
-        return p
+        return self.goal_path.waypoint(np.asarray(agent_xy, dtype=np.float64), lookahead_m)
 
 
 def in_view(
@@ -121,6 +118,7 @@ def node_observation_input(
     groups: Sequence[Group],
     member_xy: Sequence[NDArray[np.float64]],
     view_range_m: float,
+    lookahead_m: float,
 ) -> ObservationInput:
     """The ObservationInput of one step, from decoded messages (people in message order)."""
     agent = np.asarray(agent_xy, dtype=np.float64)
@@ -130,7 +128,7 @@ def node_observation_input(
     return ObservationInput(
         agent_xy=agent,
         goal_xy=np.asarray(static.goal_xy, dtype=np.float64),
-        waypoint_xy=static.waypoint(agent),
+        waypoint_xy=static.waypoint(agent, lookahead_m),
         world_size_m=static.world_size_m,
         scan=np.asarray(scan, dtype=np.float64),
         static_scan=static.static_scan(agent),

@@ -93,6 +93,7 @@ class NodeSpec:
     executable: str
     params: Mapping[str, Any] = field(default_factory=dict)
     name: str | None = None
+    params_file: str | None = None
 
     @property
     def node_name(self) -> str:
@@ -148,6 +149,8 @@ def node_command(spec: NodeSpec, ws: Path = ROS_WS) -> tuple[list[str], bool]:
     ros_args = []
     if spec.name:
         ros_args += ["-r", f"__node:={spec.name}"]
+    if spec.params_file:
+        ros_args += ["--params-file", spec.params_file]
     for key, value in spec.params.items():
         ros_args += ["-p", f"{key}:={ros_param(value)}"]
     if ros_args:

@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Reproduces docs/RESULTS.md's tables: 100 seeded episodes per row, the shipped models.
+# Usage: bash docs/results/reproduce.sh [EPISODES]   (from the repository root, after make setup)
+set -euo pipefail
+N="${1:-100}"
+OUT=docs/results
+for env in env-1 env-2 env-3; do
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --json "$OUT/$env-sango.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --json "$OUT/$env-nogrouping.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy astar --json "$OUT/$env-astar.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy greedy --json "$OUT/$env-greedy.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy waypoint --json "$OUT/$env-waypoint.json" > /dev/null
+done
+.venv/bin/sango eval --scenario cog-complex --episodes "$N" --json "$OUT/cog-complex-sango.json" > /dev/null
+.venv/bin/sango eval --scenario cog-complex --episodes "$N" --no-grouping --json "$OUT/cog-complex-nogrouping.json" > /dev/null
+.venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

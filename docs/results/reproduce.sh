@@ -13,4 +13,5 @@ for env in env-1 env-2 env-3; do
 done
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --json "$OUT/cog-complex-sango.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --no-grouping --json "$OUT/cog-complex-nogrouping.json" > /dev/null
+.venv/bin/sango eval --scenario cog-complex --episodes "$N" --policy astar --json "$OUT/cog-complex-astar.json" > /dev/null
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

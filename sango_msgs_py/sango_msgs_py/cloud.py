@@ -30,7 +30,7 @@ def cloud_dtype(fields: list[tuple[str, str]]) -> np.dtype:
 def to_cloud(rows: NDArray, header: Header) -> PointCloud2:
     """A PointCloud2 (height 1) carrying the structured array ``rows`` byte for byte."""
     dt = rows.dtype
-    if dt.names is None:
+    if dt.names is None or dt.fields is None:
         raise MessageError("point cloud rows must be a structured array")
     fields = []
     for name in dt.names:
@@ -39,7 +39,8 @@ def to_cloud(rows: NDArray, header: Header) -> PointCloud2:
             PointField(name=name, offset=offset, datatype=_FROM_NUMPY[sub.str[1:]], count=1)
         )
     data = np.ascontiguousarray(rows).astype(dt.newbyteorder("<"), copy=False)
-    finite = all(np.isfinite(rows[n]).all() for n in dt.names if dt.fields[n][0].kind == "f")
+    fields_of = dt.fields
+    finite = all(np.isfinite(rows[n]).all() for n in dt.names if fields_of[n][0].kind == "f")
     return PointCloud2(
         header=header,
         height=1,

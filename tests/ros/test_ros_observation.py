@@ -26,6 +26,9 @@ from sango_sim.scenarios import get_scenario
 
 pytestmark = pytest.mark.ros
 
+LOOKAHEAD_M = ObservationConfig().waypoint_lookahead_m
+VIEW_RANGE_M = 7.0  # the policy node's view_range_m default, the sim's lidar.view_range_m
+
 
 def _node_side(
     world: SangoWorld,
@@ -49,11 +52,22 @@ def _node_side(
     grid, goal, scan = map_from_msg(map_msg), goal_from_msg(goal_msg), scan_from_msg(scan_msg)
     if static is None:
         static = StaticWorld(
-            grid.cells, grid.resolution_m, goal.xy, scan.ranges.size, scan.range_max_m
+            grid.cells,
+            grid.resolution_m,
+            goal.xy,
+            scan.ranges.size,
+            scan.range_max_m,
+            sim.config.agent.clearance_m,
         )
     decoded = groups_from_msg(groups_msg)
     inp = decoded_observation_input(
-        static, scan, odom_from_msg(odom_msg), obstacles_from_msg(obstacles_msg), decoded, 7.0
+        static,
+        scan,
+        odom_from_msg(odom_msg),
+        obstacles_from_msg(obstacles_msg),
+        decoded,
+        VIEW_RANGE_M,
+        LOOKAHEAD_M,
     )
     return inp, static, decoded
 
@@ -73,7 +87,7 @@ def test_node_and_env_observations_are_identical(scenario: str) -> None:
         vel = (sim.agent_xy - prev) / sim.config.dt_s
         prev = sim.agent_xy.copy()
         node_inp, static, decoded = _node_side(world, tracker, static, k * dt_ns, vel)
-        env_inp = observation_input(sim, world.groups)
+        env_inp = observation_input(sim, world.groups, LOOKAHEAD_M)
         visible_env = [g for g in world.groups if g.visible]
         visible_node = [g for g in decoded.groups if g.visible]
         assert [(g.members, g.core, g.centroid, g.radius_m) for g in visible_env] == [
@@ -82,13 +96,16 @@ def test_node_and_env_observations_are_identical(scenario: str) -> None:
         saw_groups |= bool(visible_env)
         assert np.array_equal(node_inp.waypoint_xy, env_inp.waypoint_xy)
         assert np.array_equal(node_inp.static_scan, env_inp.static_scan)
+        env_obs = world.observe()  # exactly what the Gymnasium env returns
         for grouping in (True, False):
             a = build_observation(node_inp, cfg, grouping)
-            b = build_observation(env_inp, cfg, grouping)
+            b = env_obs if grouping else build_observation(env_inp, cfg, grouping)
             assert a.keys() == b.keys()
             for key in a:
                 assert np.array_equal(a[key], b[key]), (scenario, k, key)
         # move mostly towards the goal so the agent meets people and walls
-        move = greedy_move(env_inp, 8.0, 0.6) if rng.random() < 0.7 else int(rng.integers(9))
+        greedy = greedy_move(env_inp, 8.0, 0.6)
+        assert greedy_move(node_inp, 8.0, 0.6) == greedy
+        move = greedy if rng.random() < 0.7 else int(rng.integers(9))
         world.step(move)
     assert saw_groups or scenario != "mosang-complex"

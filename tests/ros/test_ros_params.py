@@ -3,11 +3,14 @@ start (the node exits with status 2) and at runtime (set_parameters fails, nothi
 
 from __future__ import annotations
 
+import ast
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
+import yaml
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
@@ -130,3 +133,83 @@ def test_invalid_start_values_refuse_to_start(spec: Any, needle: str) -> None:
     assert code == 2, text
     assert "error: " in text and needle in text, text
     assert "Traceback" not in text
+
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = [
+    ("sango_sim", "sim_node", "sim.yaml"),
+    ("sango_grouping", "grouping_node", "grouping.yaml"),
+    ("sango_policy", "policy_node", "policy.yaml"),
+]
+
+
+@pytest.mark.parametrize(("package", "node", "yaml_name"), CONFIGS)
+def test_params_yaml_matches_the_dataclass_defaults(
+    package: str, node: str, yaml_name: str
+) -> None:
+    """Each shipped YAML names only real parameters, with their default values."""
+    data = yaml.safe_load((ROOT / package / "config" / yaml_name).read_text())
+    values = data[node]["ros__parameters"]
+    from sango_grouping.nodes.grouping_node import GroupingNodeConfig
+    from sango_policy.nodes.policy_node import PolicyNodeConfig
+
+    specs = {
+        "sim_node": specs_from_dataclass(SimNodeConfig),
+        "grouping_node": specs_from_dataclass(GroupingNodeConfig)
+        + specs_from_dataclass(GroupingConfig),
+        "policy_node": specs_from_dataclass(PolicyNodeConfig),
+    }[node]
+    defaults = {s.name: s.default for s in specs}
+    assert set(values) <= set(defaults)
+    assert {k: defaults[k] for k in values} == values
+
+
+def test_a_params_file_is_applied() -> None:
+    path = ROOT / "sango_grouping" / "config" / "grouping.yaml"
+    spec = grouping_node(eps_m=1.25)  # a -p override wins over the file
+    spec = type(spec)(spec.package, spec.executable, spec.params, params_file=str(path))
+    g = RosGraph([spec])
+    try:
+        g.start()
+        g.wait_connected(90.0)
+        assert _get(g, "grouping_node", "eps_m").double_value == 1.25
+        assert _get(g, "grouping_node", "backend").string_value == "fast"
+    finally:
+        g.stop()
+
+
+def test_launch_files_start_the_three_executables_with_their_configs() -> None:
+    """No launch_ros here: check the launch files' structure statically."""
+    found = {}
+    for path in ROOT.glob("sango_*/launch/*.launch.py"):
+        tree = ast.parse(path.read_text())
+        assert any(
+            isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
+            for n in tree.body
+        ), path
+        for call in ast.walk(tree):
+            if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
+                kw = {k.arg: k.value for k in call.keywords}
+                found[ast.literal_eval(kw["package"])] = ast.literal_eval(kw["executable"])
+    assert found == {
+        "sango_sim": "sim_node",
+        "sango_grouping": "grouping_node",
+        "sango_policy": "policy_node",
+    }
+    top = (ROOT / "sango_policy" / "launch" / "sango.launch.py").read_text()
+    for package, _, yaml_name in CONFIGS:
+        assert (ROOT / package / "config" / yaml_name).is_file()
+        assert (
+            yaml_name
+            in (ROOT / package / "launch")
+            .joinpath(
+                next(
+                    p.name
+                    for p in (ROOT / package / "launch").glob("*.launch.py")
+                    if p.name != "sango.launch.py"
+                )
+            )
+            .read_text()
+        )
+    for launch_file in ("sim.launch.py", "grouping.launch.py", "policy.launch.py"):
+        assert launch_file in top

@@ -42,10 +42,10 @@ from sango_msgs_py.parameters import (
 from sango_msgs_py.qos import profile_for
 from sango_msgs_py.scan import ScanData, scan_from_msg
 from sango_sim.actions import STAY
-from sango_sim.config import LidarConfig
+from sango_sim.config import AgentConfig, LidarConfig
 from sango_sim.nodes import EXECUTORS, NodeStartError, WarnThrottle, run_node
 from sango_sim.params import from_dict, param, validate_fields
-from sango_sim.scenarios import SCENARIOS
+from sango_sim.scenarios import SCENARIOS, get_scenario
 
 from ..errors import PolicyError
 from ..node_observation import StaticWorld, greedy_move, node_observation_input
@@ -133,6 +133,7 @@ def decoded_observation_input(
     obstacles: Obstacles,
     groups: GroupsData | None,
     view_range_m: float,
+    lookahead_m: float,
 ) -> ObservationInput:
     """The observation input of one step from its decoded messages (what the node acts on)."""
     return node_observation_input(
@@ -145,6 +146,7 @@ def decoded_observation_input(
         groups=groups.groups if groups is not None else [],
         member_xy=groups.member_xy if groups is not None else [],
         view_range_m=view_range_m,
+        lookahead_m=lookahead_m,
     )
 
 
@@ -165,6 +167,17 @@ class PolicyNode(Node):
         self.params = ParameterTable(specs, _build_config, self._config_changed)
         try:
             self.cfg, self.obs_cfg = self.params.declare(self)
+            # The waypoint path keeps the robot's clearance from walls, as in the simulator.
+            agent = get_scenario(self.cfg.scenario).config.agent
+            clearance = [
+                s
+                for s in specs_from_dataclass(AgentConfig, agent, prefix="agent.")
+                if s.name == "agent.clearance_m"
+            ]
+            self.agent_params = ParameterTable(
+                clearance, lambda v: float(v["agent.clearance_m"]), self._clearance_changed
+            )
+            self.clearance_m: float = self.agent_params.declare(self)
         except ParameterStartError as exc:
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
@@ -224,6 +237,10 @@ class PolicyNode(Node):
         except PolicyError as exc:
             raise NodeStartError(str(exc)) from None
         return model, str(path)
+
+    def _clearance_changed(self, clearance_m: float, _: set[str]) -> None:
+        self.clearance_m = clearance_m
+        self.static = None  # re-plan the path with the new clearance
 
     def _config_changed(
         self, cfg: tuple[PolicyNodeConfig, ObservationConfig], _: set[str]
@@ -325,6 +342,7 @@ class PolicyNode(Node):
                 self.goal.xy,
                 n_beams,
                 range_m,
+                self.clearance_m,
                 reuse=self.static,
             )
             self.static_key = key
@@ -337,7 +355,15 @@ class PolicyNode(Node):
         assert scan is not None and odom is not None and obs is not None
         try:
             static = self._static_world(scan.ranges.size, scan.range_max_m)
-            inp = decoded_observation_input(static, scan, odom, obs, groups, self.cfg.view_range_m)
+            inp = decoded_observation_input(
+                static,
+                scan,
+                odom,
+                obs,
+                groups,
+                self.cfg.view_range_m,
+                self.obs_cfg.waypoint_lookahead_m,
+            )
             if self.model is None:
                 move = greedy_move(inp, scan.range_max_m, self.cfg.greedy_clearance_m)
             else:

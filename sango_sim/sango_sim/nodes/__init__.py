@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 EXECUTORS = ("single", "events")
+EVENTS_POLL_S = 0.1
 
 
 class WarnThrottle:
@@ -73,7 +74,15 @@ def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None =
     code = 0
     try:
         node = factory()
-        rclpy.spin(node, executor=make_executor(node.executor_kind))
+        executor = make_executor(node.executor_kind)
+        if node.executor_kind == "events":
+            # EventsExecutor.spin() and spin_once() without a timeout run in C++ and never
+            # see SIGINT; short spin_once calls let Python's signal handling in.
+            executor.add_node(node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=EVENTS_POLL_S)
+        else:
+            rclpy.spin(node, executor=executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except NodeStartError as exc:

@@ -113,12 +113,14 @@ class SimNode(Node):
         self.episodes_done = 0
         self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
         self.clock_ns = 0
-        self.episode_start_ns = 0
+        self.need_reset = False
         self.running = self.cfg.autostart
         self.state_published = False  # the current step's state is out; a command may come
         self.fresh_move: int | None = None
+        self.echoed = False  # the policy echoed the stamp of the step that is out
         self.publish_wall_ns = 0
         self.unanswered: dict[int, int] = {}  # stamp -> wall ns it was published, recent steps
+        self.reset_began = time.monotonic()
         self._reset_stats()
 
         p = self.create_publisher
@@ -163,6 +165,7 @@ class SimNode(Node):
 
     # ------------------------------------------------------------------ episodes
     def _start_episode(self) -> None:
+        self.need_reset = False
         if self._pending_sim_cfg is not None:
             self.sim_cfg, self._pending_sim_cfg = self._pending_sim_cfg, None
             self.world = SangoWorld(self.sim_cfg, seed=self.next_seed)
@@ -178,7 +181,6 @@ class SimNode(Node):
     def _publish_episode_start(self) -> None:
         """Latched map and goal of the new episode; its first state goes out next tick."""
         sim = self.world.sim
-        self.episode_start_ns = self.clock_ns
         self.episode_start_wall = time.monotonic()
         grid_msg, goal_msg = episode_messages(sim, self.clock_ns)
         self.pub_map.publish(grid_msg)
@@ -200,28 +202,36 @@ class SimNode(Node):
         self.pub_episode.publish(episode_to_msg(record))
 
     def _finish_episode(self, outcome: str) -> None:
+        self.unanswered.pop(self.clock_ns, None)  # a command for the final state is moot
+        self.reset_began = time.monotonic()
         self._publish_outcome(outcome)
         self.episodes_done += 1
         self.get_logger().info(
             f"episode {self.episode} (seed {self.episode_seed}): {outcome} after "
             f"{self.world.stats.steps} steps"
         )
+        if self.cfg.auto_reset:
+            self._start_episode()
+        else:
+            self.need_reset = True
+            self.running = False
         if self.cfg.max_episodes and self.episodes_done >= self.cfg.max_episodes:
             self.running = False
             self.get_logger().info(f"{self.episodes_done} episodes done; paused")
             self._publish_stats()
-            return
-        if self.cfg.auto_reset:
-            self._start_episode()
-        else:
-            self.running = False
 
     # ------------------------------------------------------------------ stepping
     def _on_tick(self) -> None:
         if not self.running:
             return
+        if self.need_reset:
+            self._start_episode()
+            return
         if not self.state_published:
-            if time.monotonic() - self.episode_start_wall >= self.cfg.episode_start_delay_s:
+            now = time.monotonic()
+            if now - self.episode_start_wall >= self.cfg.episode_start_delay_s:
+                self.stat_episode_gap_s += now - max(self.reset_began, self.stats_since)
+                self.stat_episodes += 1
                 self._publish_state()
             return
         waited_ns = time.monotonic_ns() - self.publish_wall_ns
@@ -231,6 +241,7 @@ class SimNode(Node):
 
     def _advance(self) -> None:
         """Apply the fresh command (or STAY), step the world, publish, end the episode."""
+        t0 = time.monotonic_ns()
         move = self.fresh_move if self.fresh_move is not None else STAY
         if self.fresh_move is None:
             self.stat_missed += 1
@@ -241,6 +252,7 @@ class SimNode(Node):
         self.stat_steps += 1
         self.clock_ns += self.dt_ns
         self._publish_state()
+        self.step_ms.append((time.monotonic_ns() - t0) / 1e6)
         if self.cfg.pause_after_steps and self.stat_steps >= self.cfg.pause_after_steps:
             self.running = False
             self._publish_stats()
@@ -256,6 +268,7 @@ class SimNode(Node):
         self.prev_xy = sim.agent_xy.copy()
         odom, scan, obstacles = state_messages(sim, vel, ns)
         self.publish_wall_ns = time.monotonic_ns()
+        self.echoed = False
         self.unanswered[ns] = self.publish_wall_ns
         while len(self.unanswered) > UNANSWERED_KEPT:
             del self.unanswered[next(iter(self.unanswered))]
@@ -273,10 +286,17 @@ class SimNode(Node):
         except MessageError as exc:
             self._warn("cmd_move", f"ignored: {exc}")
             return
-        if not (self.running and self.state_published):
-            return
-        self.fresh_move = move
-        if self.cfg.step_on_command:
+        if not self.state_published:
+            return  # between episodes: no step to answer
+        self.fresh_move = move  # also while paused: it answers the step that is out
+        # Lockstep steps on the policy's answer: with a cmd_move/stamp echo publisher, the
+        # answer is the command that comes with the echo of this step (a watchdog STAY sent
+        # before the policy saw the step has none); without one, any command.
+        if (
+            self.cfg.step_on_command
+            and self.running
+            and (self.echoed or self.count_publishers(names.CMD_MOVE_STAMP) == 0)
+        ):
             self._advance()
 
     def _on_move_stamp(self, msg: Header) -> None:
@@ -287,9 +307,14 @@ class SimNode(Node):
         self.latencies_ms.append((time.monotonic_ns() - sent) / 1e6)
         if ns != self.clock_ns:
             self.stat_late += 1  # answered after the next step was out
+            return
+        self.echoed = True
+        if self.cfg.step_on_command and self.running and self.fresh_move is not None:
+            self._advance()  # the command came first (the usual order)
 
     # ------------------------------------------------------------------ services
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
+        self.reset_began = time.monotonic()
         if self.world.stats.steps:
             self._publish_outcome("reset")
         self._start_episode()
@@ -319,7 +344,10 @@ class SimNode(Node):
         self.stat_late = 0
         self.unanswered.clear()
         self.latencies_ms: list[float] = []
+        self.step_ms: list[float] = []
         self.stats_since = time.monotonic()
+        self.stat_episode_gap_s = 0.0
+        self.stat_episodes = 0
 
     def loop_stats(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies_ms)
@@ -333,7 +361,11 @@ class SimNode(Node):
             "p50_ms": float(np.percentile(lat, 50)) if lat.size else None,
             "p99_ms": float(np.percentile(lat, 99)) if lat.size else None,
             "max_ms": float(lat.max()) if lat.size else None,
-            "rate_hz": self.stat_steps / wall,
+            "rate_hz": self.stat_steps / max(1e-9, wall - self.stat_episode_gap_s),
+            "wall_rate_hz": self.stat_steps / wall,
+            "episodes_started": self.stat_episodes,
+            "step_p50_ms": float(np.percentile(self.step_ms, 50)) if self.step_ms else None,
+            "step_p99_ms": float(np.percentile(self.step_ms, 99)) if self.step_ms else None,
             "running": self.running,
             "episode": self.episode,
             "episodes_done": self.episodes_done,

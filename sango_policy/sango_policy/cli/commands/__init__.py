@@ -1,6 +1,6 @@
 """One module per ``sango`` subcommand; each exposes ``register(subparsers)``."""
 
-from . import bench, eval, plots, render, report, scenarios, train
+from . import bench, demo, eval, plots, render, report, scenarios, topic, train
 
 REGISTRY = [
     scenarios.register,
@@ -10,4 +10,6 @@ REGISTRY = [
     plots.register,
     report.register,
     bench.register,
+    demo.register,
+    topic.register,
 ]

@@ -122,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
     records: list[dict[str, Any]] = []
     recorder = _Recorder() if args.gif else None
     t0 = time.monotonic()
+    failed: RosGraphError | None = None
     try:
         graph.start()
         how = (
@@ -135,13 +136,15 @@ def run(args: argparse.Namespace) -> int:
         graph.wait_connected(timeout_s=90.0)
         _collect(graph, records, recorder, args, timeout)
     except RosGraphError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 1
+        failed = exc
     finally:
         codes = graph.stop()
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     for name, tail in graph.failures.items():
         sys.stderr.write(f"{name} exited with status {codes[name]}; its log ends:\n{tail}\n")
+    if failed is not None:
+        sys.stderr.write(f"error: {str(failed).splitlines()[0]}\n")
+        return 1
     done = {o: sum(r["outcome"] == o for r in records) for o in ("goal", "timeout")}
     print(
         f"{len(records)} episodes in {time.monotonic() - t0:.1f} s: {done['goal']} goal, "
@@ -203,6 +206,7 @@ class _Recorder:
         self.trail: list[Any] = []
         self.groups: Any = None
         self.obstacles: Any = None
+        self._subs: list[Any] = []
 
     def attach(self, graph: Any) -> None:
         from geometry_msgs.msg import PoseStamped
@@ -217,7 +221,6 @@ class _Recorder:
         from sango_msgs_py.qos import profile_for
 
         obs = graph.observer
-        keep = self.__dict__.setdefault("_subs", [])
 
         def on_map(m: OccupancyGrid) -> None:
             self.grid = map_from_msg(m)
@@ -264,7 +267,7 @@ class _Recorder:
             (PointCloud2, names.GROUPS, on_groups),
             (Odometry, names.ODOM, on_odom),
         ):
-            keep.append(obs.create_subscription(tp, topic, cb, profile_for(topic)))
+            self._subs.append(obs.create_subscription(tp, topic, cb, profile_for(topic)))
 
     def save(self, out: str, scenario: str, label: str) -> Path:
         from types import SimpleNamespace

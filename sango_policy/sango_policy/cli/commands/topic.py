@@ -20,6 +20,7 @@ from contextlib import contextmanager
 from typing import Any
 
 DISCOVERY_S = 1.5
+PUBLISHER_WAIT_S = 5.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -32,8 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     common.add_argument(
         "--wait-s",
         type=float,
-        default=DISCOVERY_S,
-        help="how long to discover the graph (default 1.5 s)",
+        default=None,
+        help="graph discovery time: list waits this long (default 1.5 s), echo and hz up to "
+        "this long for a publisher (default 5 s)",
     )
     ls = tsub.add_parser("list", parents=[common], help="topics and their types")
     ls.add_argument("-t", "--show-types", action="store_true", help="also print the types")
@@ -94,10 +96,30 @@ def _spin_for(ex: Any, seconds: float) -> None:
         ex.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
 
+def _discover(node: Any, ex: Any, wait_s: float) -> list[tuple[str, list[str]]]:
+    """Topics after at least ``wait_s`` of discovery, longer (up to 3x) while other nodes'
+    topics are still appearing: a busy machine can take seconds to discover a graph."""
+    start = time.monotonic()
+    own = {"/parameter_events", "/rosout"}
+    seen: list[tuple[str, list[str]]] = []
+    stable_since = start
+    while True:
+        _spin_for(ex, 0.1)
+        now = time.monotonic()
+        topics = sorted(node.get_topic_names_and_types())
+        if topics != seen:
+            seen, stable_since = topics, now
+        foreign = any(name not in own for name, _ in topics)
+        if now - start >= wait_s and (foreign and now - stable_since >= 0.5):
+            return topics
+        if now - start >= 3 * wait_s:
+            return topics
+
+
 def run_list(args: argparse.Namespace) -> int:
     with _node(args) as (node, ex):
-        _spin_for(ex, args.wait_s)
-        for name, types in sorted(node.get_topic_names_and_types()):
+        topics = _discover(node, ex, args.wait_s if args.wait_s is not None else DISCOVERY_S)
+        for name, types in topics:
             print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0
 
@@ -124,7 +146,8 @@ def _resolve(node: Any, ex: Any, args: argparse.Namespace) -> tuple[str, Any, An
     from ..main import UsageError
 
     full = node.resolve_topic_name(args.topic)
-    deadline = time.monotonic() + max(args.wait_s, 0.1)
+    wait = args.wait_s if args.wait_s is not None else PUBLISHER_WAIT_S
+    deadline = time.monotonic() + max(wait, 0.1)
     types: list[str] = []
     while time.monotonic() < deadline:
         types = dict(node.get_topic_names_and_types()).get(full, [])

@@ -1,0 +1,85 @@
+"""No train/deploy skew, end to end: an episode run by the three ROS nodes (lockstep, over
+DDS) is the episode the Gymnasium-side core runs in-process with the same policy: same
+steps, same outcome, bit-identical metrics."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import pytest
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
+
+from sango_msgs_py import names
+from sango_policy.metrics import summarise
+from sango_policy.models import shipped_model_path
+from sango_policy.node_observation import greedy_move
+from sango_policy.observation import ObservationConfig, build_observation, observation_space
+from sango_policy.ros_graph import RosGraph, grouping_node, policy_node, sim_node
+from sango_policy.world import SangoWorld, observation_input
+from sango_sim.scenarios import get_scenario
+
+pytestmark = pytest.mark.ros
+
+SCENARIO, SEED = "env-1", 4
+
+
+def _in_process(model: Any) -> dict[str, Any]:
+    cfg = get_scenario(SCENARIO).config
+    world = SangoWorld(cfg, seed=SEED)
+    obs_cfg = ObservationConfig()
+    while True:
+        inp = observation_input(world.sim, world.groups)
+        if model is None:
+            move = greedy_move(inp, cfg.lidar.range_m, 0.6)
+        else:
+            move = int(model.predict(build_observation(inp, obs_cfg, True), deterministic=True)[0])
+        info, _ = world.step(move)
+        if info.reached_goal or info.timeout:
+            return {
+                "outcome": world.stats.outcome,
+                "steps": world.stats.steps,
+                "metrics": summarise([world.stats]),
+            }
+
+
+def test_ros_episode_equals_in_process_episode() -> None:
+    path = shipped_model_path(SCENARIO, True)
+    model = None
+    policy: dict[str, Any] = {"policy": "greedy"}
+    if path is not None:
+        from sango_policy.agents.ppo import load_model
+
+        model = load_model(path, observation_space(ObservationConfig(), True))
+        policy = {"policy": "ppo", "scenario": SCENARIO}
+    expected = _in_process(model)
+    # Lockstep with a slow fallback pace: every step waits for its command (up to 1 s) and
+    # the policy waits for every step's groups (up to 5 s), so nothing falls back to STAY.
+    g = RosGraph(
+        [
+            sim_node(
+                scenario=SCENARIO,
+                seed=SEED,
+                step_on_command=True,
+                rate_hz=1.0,
+                autostart=False,
+                max_episodes=1,
+            ),
+            grouping_node(),
+            policy_node(groups_timeout_s=5.0, input_timeout_s=30.0, **policy),
+        ]
+    )
+    records: list[dict[str, Any]] = []
+    try:
+        g.start()
+        g.wait_connected(90)
+        with g.subscription(String, names.EPISODE, lambda m: records.append(json.loads(m.data))):
+            g.call(SetBool, f"/{names.SIM_NODE}/pause", SetBool.Request(data=False))
+            g.wait_for(lambda: records, 300, "the episode")
+    finally:
+        g.stop()
+    got = records[0]
+    assert got["seed"] == SEED
+    assert (got["outcome"], got["steps"]) == (expected["outcome"], expected["steps"])
+    assert got["metrics"] == expected["metrics"]

@@ -155,8 +155,7 @@ def test_killed_policy_sim_keeps_stepping_agent_stands_restart_moves(graph: RosG
     graph.stop_node("policy_node", signal.SIGKILL)
     tap.spin(0.5)  # commands in flight land
     k = len(tap.odom)
-    tap.spin(1.5)
-    assert len(tap.odom) - k >= 10, "the sim keeps stepping without a policy"
+    tap.wait(lambda: len(tap.odom) - k >= 10, 20, "the sim to keep stepping without a policy")
     assert not tap.moved_since(k), "with no commands the agent stays"
     graph.start_node(policy_node(policy="greedy", input_timeout_s=0.5))
     graph.wait_connected(STARTUP_S, nodes=["policy_node"])

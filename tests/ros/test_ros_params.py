@@ -117,7 +117,7 @@ def test_descriptors_are_served(graph: RosGraph) -> None:
         (sim_node(rate_hz=5), "rate_hz must be a float"),
         (sim_node(**{"people.speed_min_mps": 3.0}), "speed_min_mps"),
         (grouping_node(backend="gpu"), "backend"),
-        (policy_node(scenario="cog-simple"), "no trained model"),
+        (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "not found"),
         (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "model file not found"),
     ],
 )

@@ -115,3 +115,11 @@ def test_model_space_mismatch(tmp_path) -> None:
     model.save(path)
     r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", str(path))
     assert r.returncode == 2 and "nog.zip" in r.stderr and "grouping" in r.stderr
+
+
+def test_train_config_yaml_is_validated(tmp_path) -> None:
+    y = tmp_path / "t.yaml"
+    y.write_text("gamma: 2.0\n")
+    r = sango("train", "--scenario", "cog-simple", "--steps", "10", "--config", str(y),
+              "--out", str(tmp_path / "run"))  # fmt: skip
+    assert r.returncode == 2 and "train.gamma" in r.stderr and "Traceback" not in r.stderr

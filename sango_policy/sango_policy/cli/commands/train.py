@@ -19,6 +19,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--out", default=None, help="run directory (default runs/<scenario>-...)")
     p.add_argument("--resume", default=None, help="run directory whose checkpoint to continue")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument(
+        "--config", default=None, help="YAML overriding TrainConfig fields (e.g. gamma: 0.99)"
+    )
     p.set_defaults(run=run)
 
 
@@ -36,12 +39,20 @@ def run(args: argparse.Namespace) -> int:
     grouping = not args.no_grouping
     tag = f"{names[0] if len(names) == 1 else 'mix'}-{'grouping' if grouping else 'nogrouping'}"
     out = Path(args.out or (args.resume or f"runs/{tag}"))
+    cfg = None
+    if args.config:
+        from sango_sim.params import from_dict, load_yaml
+
+        from ...training import TrainConfig
+
+        cfg = from_dict(TrainConfig, load_yaml(args.config), prefix="train.")
     final = train(
         names,
         grouping,
         args.steps,
         args.seed,
         out,
+        cfg=cfg,
         resume=Path(args.resume) if args.resume else None,
         progress=not args.no_progress,
     )

@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 from sango_sim.config import SimConfig
-from sango_sim.simulator import Simulator
 
 from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent, WaypointAgent
 from .agents.ppo import PpoAgent
@@ -16,9 +15,7 @@ from .errors import PolicyError
 from .metrics import EpisodeStats
 from .models import shipped_model_path
 from .observation import ObservationConfig, observation_space
-from .world import SangoWorld, WorldConfig
-
-BASELINES = ("random", "greedy", "astar", "waypoint")
+from .world import SangoWorld
 
 
 @dataclass
@@ -61,26 +58,15 @@ def make_agent(
 
 
 def run_episode(
-    world_or_sim: SangoWorld | Simulator,
+    world: SangoWorld,
     agent: Any,
-    grouping: bool = True,
     seed: int | None = None,
     on_step: Callable[..., None] | None = None,
     max_steps: int | None = None,
     on_record: Callable[[SangoWorld, int, str, str | None], None] | None = None,
 ) -> EpisodeResult:
     """One episode from reset to goal or timeout; ``on_step(sim, groups, prev, outcome)``."""
-    if isinstance(world_or_sim, Simulator):
-        world = SangoWorld.__new__(SangoWorld)
-        world.cfg = WorldConfig(grouping=grouping)
-        world.sim = world_or_sim
-        from sango_grouping import GroupTracker
-
-        world.tracker = GroupTracker(world.cfg.grouping_cfg)
-        world._start_episode()
-    else:
-        world = world_or_sim
-        world.reset(seed)
+    world.reset(seed)
     agent.reset(world.sim)
     obs = world.observe()
     if on_step:

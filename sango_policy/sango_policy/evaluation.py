@@ -55,7 +55,7 @@ def evaluate(
             }
             trajectories.write(json.dumps(row) + "\n")
 
-        res = run_episode(world, agent, grouping=grouping, seed=seed + k, on_record=record)
+        res = run_episode(world, agent, seed=seed + k, on_record=record)
         stats.append(res.stats)
         if progress is not None:
             progress(k + 1, res.outcome)

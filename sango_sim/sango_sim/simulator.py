@@ -5,9 +5,7 @@ Pure numpy; the Gymnasium env, the ROS sim node and the CLI all drive this class
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,8 +19,6 @@ from .planning.goal_path import GoalPath, path_mask
 from .sensors import Lidar
 from .worlds import BOUNDARY, FREE, GridMap, blueprint_to_cells, build_cog_cells, load_blueprint
 from .worlds.blueprint import resolve_blueprint
-
-COLLISION_KINDS = ("none", "dynamic", "static", "boundary")
 
 
 @dataclass
@@ -43,7 +39,6 @@ class StepInfo:
     boundary_dist_m: float
     reached_goal: bool
     timeout: bool
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class Simulator:
@@ -182,9 +177,6 @@ class Simulator:
         )
 
     # ----------------------------------------------------------------- queries
-    def scan(self) -> NDArray[np.float64]:
-        return self.lidar.scan(self.agent_xy, self.crowd.pos, self.crowd.radius_m)
-
     def geodesic_to_goal(self, xy: NDArray[np.float64]) -> float:
         """Static shortest-path distance (m) from a point to the goal (see GoalPath)."""
         return self.goal_path.geodesic_m(xy)
@@ -192,7 +184,3 @@ class Simulator:
     def waypoint(self, lookahead_m: float = 1.0) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the static shortest path to the goal."""
         return self.goal_path.waypoint(self.agent_xy, lookahead_m)
-
-    @property
-    def name(self) -> str:
-        return Path(self.config.world.blueprint).stem if self.config.world.blueprint else "cog"

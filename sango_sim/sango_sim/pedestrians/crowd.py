@@ -102,7 +102,6 @@ class Crowd:
             fields.append(FlowField(self.plan.free, cell, noisy, edges))
         self.fields = fields
         self._next_all = np.stack([f.next_flat for f in fields])
-        self._dist_all = np.stack([f.dist.ravel() for f in fields])
         self._dest_flat = np.array(
             [
                 self.plan.cell_of(d)[0] * self.plan.cols + self.plan.cell_of(d)[1]

@@ -4,9 +4,8 @@ people magenta circles, current groups cyan, previous-step groups dark green."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -15,9 +14,8 @@ from ..errors import SimError
 from ..worlds.grid import BOUNDARY, STATIC, WALL
 
 
-@dataclass(frozen=True)
-class GroupShape:
-    """What the renderer needs of a group: its member polygon, centroid and radius."""
+class GroupShape(Protocol):
+    """What the renderer needs of a group (sango_grouping.Group satisfies it)."""
 
     hull: NDArray[np.float64]
     centroid: tuple[float, float]
@@ -60,7 +58,6 @@ class Renderer:
         fig = self.fig
         fig.clf()
         ax = fig.add_axes((0.02, 0.02, 0.96, 0.9))
-        res = grid.resolution_m
         img = np.ones((*grid.cells.shape, 3))
         img[grid.cells == WALL] = (0.25, 0.25, 0.25)
         img[grid.cells == BOUNDARY] = (0.0, 0.0, 0.0)
@@ -91,7 +88,6 @@ class Renderer:
         ax.set_xticks([])
         ax.set_yticks([])
         ax.set_title(title or f"t = {sim.t}", fontsize=9)  # type: ignore[attr-defined]
-        del res
         if self.mode == "human":
             self.plt.pause(0.001)
             return None

@@ -28,13 +28,14 @@ def run(args: argparse.Namespace) -> int:
     from sango_sim.simulator import Simulator
 
     from ...episode import make_agent, run_episode
+    from ...world import SangoWorld, WorldConfig
     from ..main import UsageError
 
     if not args.out.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--out {args.out}: must end in .gif or .mp4")
     label, cfg = world_config(args)
     grouping = not args.no_grouping
-    sim = Simulator(cfg, seed=args.seed)
+    world = SangoWorld(cfg, WorldConfig(grouping=grouping), seed=args.seed)
     agent, policy_name = make_agent(
         args.policy, label, cfg, grouping, seed=args.seed, default_fallback="random"
     )
@@ -45,9 +46,7 @@ def run(args: argparse.Namespace) -> int:
         title = f"{label}  {policy_name}  t={sim.t}" + (f"  {outcome}" if outcome else "")
         frames.append(renderer.draw(sim, groups, previous, title=title))
 
-    result = run_episode(
-        sim, agent, grouping=True, seed=args.seed, on_step=on_step, max_steps=args.max_steps
-    )
+    result = run_episode(world, agent, seed=args.seed, on_step=on_step, max_steps=args.max_steps)
     renderer.close()
     out = save_animation(frames, args.out, fps=args.fps)
     print(f"{out}: {len(frames)} frames, outcome {result.outcome}, policy {policy_name}")

@@ -15,13 +15,13 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from .. import kernels
 from ..config import PeopleConfig
 from ..errors import PlacementError
-from ..planning.flow import FlowField, GridEdges
+from ..planning.flow import FlowField
 from ..planning.plan_grid import PlanGrid
 from ..worlds.grid import GridMap
 from .orca import OrcaCrowd
-from .sfm import sfm_acceleration
 
 ASTAR, SFM, ORCA = 0, 1, 2
 MODEL_NAMES = ("astar", "sfm", "orca")
@@ -80,10 +80,12 @@ class Crowd:
         self._walk_leader = np.array(leaders, dtype=np.int64)
         self._walk_followers = np.array(followers, dtype=np.int64)
         self._slot = np.array(slots, dtype=float).reshape(-1, 2)
+        self._moving = np.nonzero(~self.standing)[0]
+        self._is_sfm = (self.model == SFM) & ~self.standing
         orca_idx = np.nonzero((self.model == ORCA) & ~self.standing)[0]
         self._orca_idx = orca_idx
         self._orca = (
-            OrcaCrowd(self.pos, self.speed * 1.3, self.radius_m, cfg, cfg.substep_s)
+            OrcaCrowd(self.pos, self.speed * 1.3, orca_idx, self.radius_m, cfg, cfg.substep_s)
             if len(orca_idx)
             else None
         )
@@ -94,12 +96,11 @@ class Crowd:
         self.destinations = np.array([self.plan.random_free(self.rng) for _ in range(k)])
         fields: list[FlowField] = []
         shape = self.plan.free.shape
-        edges = GridEdges(self.plan.free)
         for d in self.destinations:
             cell = self.plan.cell_of(d)
-            fields.append(FlowField(self.plan.free, cell, None, edges))
+            fields.append(FlowField(self.plan.free, cell, None))
             noisy = 1.0 + self.cfg.astar_cost_noise * self.rng.random(shape)
-            fields.append(FlowField(self.plan.free, cell, noisy, edges))
+            fields.append(FlowField(self.plan.free, cell, noisy))
         self.fields = fields
         self._next_all = np.stack([f.next_flat for f in fields])
         self._dest_flat = np.array(
@@ -189,23 +190,6 @@ class Crowd:
         self.offset[idx] = np.where(noisy[:, None], jit, 0.0)
 
     # ----------------------------------------------------------------- motion
-    def _targets(self, moving: NDArray[np.int64]) -> NDArray[np.float64]:
-        plan = self.plan
-        p = self.pos[moving]
-        cols = np.minimum(np.maximum((p[:, 0] / plan.cell_m).astype(np.int64), 0), plan.cols - 1)
-        rows = np.minimum(np.maximum((p[:, 1] / plan.cell_m).astype(np.int64), 0), plan.rows - 1)
-        flat = self._nearest_free[rows, cols]
-        fid = 2 * self.dest_k[moving] + (self.model[moving] == ASTAR)
-        nxt = self._next_all[fid, flat]
-        nxt = self._next_all[fid, nxt]  # look two cells ahead: smoother than cell centres
-        tgt = np.stack(
-            [(nxt % plan.cols + 0.5) * plan.cell_m, (nxt // plan.cols + 0.5) * plan.cell_m], 1
-        )
-        tgt += self.offset[moving]
-        at_dest = nxt == self._dest_flat[self.dest_k[moving]]
-        tgt[at_dest] = self.destinations[self.dest_k[moving][at_dest]]
-        return tgt
-
     def _respawn(self, moving: NDArray[np.int64]) -> None:
         d = np.hypot(*(self.pos[moving] - self.destinations[self.dest_k[moving]]).T)
         arrived = moving[d < ARRIVE_M]
@@ -234,99 +218,70 @@ class Crowd:
 
     def _substep(self, h: float) -> None:
         cfg = self.cfg
-        moving = np.nonzero(~self.standing)[0]
-        if len(moving) == 0:
+        if not self._moving.size:
             return
-        self._respawn(moving)
-        tgt = self._targets(moving)
-        to = tgt - self.pos[moving]
-        dist = np.maximum(np.hypot(to[:, 0], to[:, 1]), 1e-9)
-        v_des = np.zeros((self.n, 2))
-        v_des[moving] = to / dist[:, None] * np.minimum(self.speed[moving], dist / h)[:, None]
-        self._cohesion(v_des)
+        self._respawn(self._moving)
+        plan = self.plan
+        v_des = kernels.desired_velocities(
+            self.pos,
+            self.speed,
+            self.model,
+            self.standing,
+            self.dest_k,
+            self.offset,
+            self._nearest_free,
+            self._next_all,
+            self._dest_flat,
+            self.destinations,
+            plan.free,
+            float(plan.cell_m),
+            self._walk_leader,
+            self._walk_followers,
+            self._slot,
+            h,
+        )
         new_vel = v_des.copy()
-        sfm = np.nonzero((self.model == SFM) & ~self.standing)[0]
-        if len(sfm):
-            if self._wall is None:
-                self._wall = self.grid.obstacle_distance(self.pos)
-            wd, wu = self._wall
-            # Semi-implicit in the relaxation term, so substeps as long as tau stay stable.
-            acc = sfm_acceleration(self.pos, self.vel, v_des, wd, wu, self.radius_m, cfg)
-            relax = (v_des[sfm] - self.vel[sfm]) / cfg.sfm_tau_s
-            v = (self.vel[sfm] + (acc[sfm] - relax) * h + v_des[sfm] * h / cfg.sfm_tau_s) / (
-                1.0 + h / cfg.sfm_tau_s
+        grid = self.grid
+        rows, cols = grid.cells.shape
+        nearest = grid._nearest
+        if self._wall is None:
+            self._wall = grid.obstacle_distance(self.pos)
+        wd, wu = self._wall
+        if self._is_sfm.any():
+            kernels.sfm_velocities(
+                self.pos,
+                self.vel,
+                v_des,
+                self.speed,
+                self._is_sfm,
+                wd,
+                wu,
+                self.radius_m,
+                cfg.sfm_tau_s,
+                cfg.sfm_a_people,
+                cfg.sfm_b_people_m,
+                cfg.sfm_a_wall,
+                cfg.sfm_b_wall_m,
+                h,
+                new_vel,
             )
-            sp = np.hypot(v[:, 0], v[:, 1])
-            cap = 1.3 * self.speed[sfm]
-            v *= np.minimum(1.0, cap / np.maximum(sp, 1e-9))[:, None]
-            new_vel[sfm] = v
         if self._orca is not None:
             new_vel[self._orca_idx] = self._orca.velocities(
                 self.pos, self.vel, v_des, self._orca_idx
             )
         new_vel[self.standing] = 0.0
-        self._move(new_vel, h)
-
-    def _cohesion(self, v_des: NDArray[np.float64]) -> None:
-        """Walking groups: the first member leads along the field; the others walk to a slot
-        beside and behind the leader while they see it, else follow the field to catch up."""
-        lead = self._walk_leader
-        fol = self._walk_followers
-        if len(fol) == 0:
-            return
-        lp = self.pos[lead]
-        lv = v_des[lead]
-        sp = np.hypot(lv[:, 0], lv[:, 1])
-        heading = np.where(sp[:, None] > 1e-6, lv / np.maximum(sp, 1e-6)[:, None], 0.0)
-        side = np.stack([-heading[:, 1], heading[:, 0]], 1)
-        slot = lp + self._slot[:, 0:1] * heading + self._slot[:, 1:2] * side
-        to = slot - self.pos[fol]
-        d = np.hypot(to[:, 0], to[:, 1])
-        # line of sight to the leader: 3 inner samples of the segment on free planning cells
-        plan = self.plan
-        ts = np.array([0.25, 0.5, 0.75])[None, :, None]
-        seg = self.pos[fol][:, None, :] + ts * (lp - self.pos[fol])[:, None, :]
-        sc = np.minimum(np.maximum((seg[..., 0] / plan.cell_m).astype(np.int64), 0), plan.cols - 1)
-        sr = np.minimum(np.maximum((seg[..., 1] / plan.cell_m).astype(np.int64), 0), plan.rows - 1)
-        los = plan.free[sr, sc].all(axis=1) & (d < 4.0)
-        speed = np.minimum(1.4 * self.speed[fol], d / 0.5)
-        v_slot = to / np.maximum(d, 1e-9)[:, None] * speed[:, None]
-        v_des[fol] = np.where(los[:, None], v_slot, v_des[fol] * 1.2)
-
-    def _move(self, vel: NDArray[np.float64], h: float) -> None:
-        """Integrate, sliding along walls; a person never ends closer than its radius.
-
-        The full move, its x-only and its y-only variants are checked in one batched lookup;
-        the first that keeps the radius clear wins, else the person stays put.
-        """
-        p0 = self.pos
-        n = self.n
-        r = self.radius_m
-        p1 = p0 + vel * h
-        px = p0.copy()
-        px[:, 0] = p1[:, 0]
-        py = p0.copy()
-        py[:, 1] = p1[:, 1]
-        d, u = self.grid.obstacle_distance(np.concatenate([p1, px, py]))
-        d1, dx, dy = d[:n], d[n : 2 * n], d[2 * n :]
-        ok1 = d1 >= r
-        okx = ~ok1 & (dx >= r)
-        oky = ~ok1 & ~okx & (dy >= r)
-        stay = ~(ok1 | okx | oky)
-        new = np.where(
-            ok1[:, None], p1, np.where(okx[:, None], px, np.where(oky[:, None], py, p0))
+        self.pos, self.vel = kernels.move_people(
+            self.pos,
+            new_vel,
+            h,
+            self.radius_m,
+            nearest,
+            float(grid.resolution_m),
+            rows,
+            cols,
+            wd,
+            wu,
         )
-        which = np.where(ok1, 0, np.where(okx, 1, 2)) * n + np.arange(n)
-        dist = d[which]
-        unit = u[which]
-        if stay.any():
-            if self._wall is None:
-                self._wall = self.grid.obstacle_distance(p0)
-            dist[stay] = self._wall[0][stay]
-            unit[stay] = self._wall[1][stay]
-        self.vel = (new - p0) / h
-        self.pos = new
-        self._wall = (dist, unit)
 
     # ----------------------------------------------------------------- queries
     def path_of(self, i: int) -> list[tuple[int, int]]:

@@ -13,13 +13,15 @@ class OrcaCrowd:
     """All people live in one RVO2 simulator; only ORCA people take its velocities.
 
     The others are pushed in each substep with their own position and velocity, so ORCA people
-    avoid them too. Walls are enforced by the crowd's wall constraint afterwards.
+    avoid them too; they consider no neighbours themselves, so RVO2 spends no solver time on
+    velocities nobody reads. Walls are enforced by the crowd's wall constraint afterwards.
     """
 
     def __init__(
         self,
         pos: NDArray[np.float64],
         max_speed: NDArray[np.float64],
+        orca_idx: NDArray[np.int64],
         radius_m: float,
         cfg: PeopleConfig,
         dt_s: float,
@@ -38,6 +40,10 @@ class OrcaCrowd:
         self.ids = [self.sim.add_agent((float(x), float(y))) for x, y in pos]
         for i, s in zip(self.ids, max_speed):
             self.sim.set_agent_max_speed(i, float(s))
+        passive = np.ones(len(pos), dtype=bool)
+        passive[orca_idx] = False
+        for i in np.nonzero(passive)[0].tolist():
+            self.sim.set_agent_max_neighbors(i, 0)
 
     def velocities(
         self,

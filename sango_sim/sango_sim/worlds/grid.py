@@ -12,6 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from .. import kernels
+
 FREE, WALL, STATIC, BOUNDARY = 0, 1, 2, 3
 
 # Neighbourhood used to refine the nearest-obstacle lookup of a point.
@@ -25,13 +27,15 @@ class GridMap:
     cells: NDArray[np.int8]
     resolution_m: float
     occupied: NDArray[np.bool_] = field(init=False, repr=False)
-    _nearest: NDArray[np.int64] = field(init=False, repr=False)
+    _nearest: NDArray[np.float64] = field(init=False, repr=False)
+    _has_obstacles: bool = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         cells = np.ascontiguousarray(self.cells, dtype=np.int8)
         object.__setattr__(self, "cells", cells)
         occ = cells != FREE
         object.__setattr__(self, "occupied", occ)
+        object.__setattr__(self, "_has_obstacles", bool(occ.any()))
         if occ.any():
             _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
         else:
@@ -44,7 +48,11 @@ class GridMap:
         nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
         res = self.resolution_m
         cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r, c, 9, 2)
-        object.__setattr__(self, "_nearest", cand.reshape(rows * cols, 9, 2).astype(np.float64))
+        object.__setattr__(
+            self,
+            "_nearest",
+            np.ascontiguousarray(cand.reshape(rows * cols, 9, 2), dtype=np.float64),
+        )
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -96,21 +104,17 @@ class GridMap:
         """
         p = np.asarray(xy, dtype=float).reshape(-1, 2)
         n = p.shape[0]
-        if n == 0 or not self.occupied.any():
+        if n == 0 or not self._has_obstacles:
             return np.full(n, np.inf), np.zeros((n, 2))
-        rows, cols = self.cell_of(p)
-        lo = self._nearest[rows * self.cells.shape[1] + cols]  # (n, 9, 2)
-        res = self.resolution_m
-        q = np.minimum(np.maximum(p[:, None, :], lo), lo + res)
-        v = p[:, None, :] - q
-        d2 = v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1]
-        k = np.argmin(d2, axis=1)
-        ar = np.arange(n)
-        vec = v[ar, k]
-        dist = np.sqrt(d2[ar, k])
-        safe = np.where(dist > 0, dist, 1.0)
-        unit = np.where(dist[:, None] > 0, vec / safe[:, None], 0.0)
-        return dist, unit
+        rows, cols = self.cells.shape
+        return kernels.obstacle_distance(
+            np.ascontiguousarray(p[:, 0]),
+            np.ascontiguousarray(p[:, 1]),
+            self._nearest,
+            float(self.resolution_m),
+            rows,
+            cols,
+        )
 
     def boundary_distance(self, xy: NDArray[np.float64]) -> NDArray[np.float64]:
         """Distance to the environment boundary (the inner edge of the outer wall ring)."""

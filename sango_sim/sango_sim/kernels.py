@@ -1,0 +1,409 @@
+"""Compiled inner loops of the simulator (numba, cached on disk after the first compile).
+
+On ~50-element arrays the numpy versions of these loops spent their time in call overhead,
+not arithmetic; each kernel here is one pass over the people or the beams. Callers in the
+crowd, the grid and the LiDAR keep the semantics documented there; these functions only
+take and return plain arrays.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import numpy as np
+from numba import njit
+
+ASTAR, SFM, ORCA = 0, 1, 2
+
+
+@njit(cache=True, nogil=True)
+def obstacle_distance(
+    px: np.ndarray, py: np.ndarray, nearest: np.ndarray, res: float, rows: int, cols: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Distance to the nearest occupied square among 9 candidates, and the unit vector away."""
+    n = px.shape[0]
+    dist = np.empty(n)
+    unit = np.zeros((n, 2))
+    for i in range(n):
+        d, ux, uy = _point_obstacle(px[i], py[i], nearest, res, rows, cols)
+        dist[i] = d
+        unit[i, 0] = ux
+        unit[i, 1] = uy
+    return dist, unit
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _point_obstacle(
+    x: float, y: float, nearest: np.ndarray, res: float, rows: int, cols: int
+) -> tuple[float, float, float]:
+    c = min(max(int(x / res), 0), cols - 1)
+    r = min(max(int(y / res), 0), rows - 1)
+    flat = r * cols + c
+    best = np.inf
+    bx = 0.0
+    by = 0.0
+    for k in range(9):
+        lx = nearest[flat, k, 0]
+        ly = nearest[flat, k, 1]
+        qx = min(max(x, lx), lx + res)
+        qy = min(max(y, ly), ly + res)
+        vx = x - qx
+        vy = y - qy
+        d2 = vx * vx + vy * vy
+        if d2 < best:
+            best = d2
+            bx = vx
+            by = vy
+    d = math.sqrt(best)
+    if d > 0:
+        return d, bx / d, by / d
+    return d, 0.0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def desired_velocities(
+    pos: np.ndarray,
+    speed: np.ndarray,
+    model: np.ndarray,
+    standing: np.ndarray,
+    dest_k: np.ndarray,
+    offset: np.ndarray,
+    nearest_free: np.ndarray,
+    next_all: np.ndarray,
+    dest_flat: np.ndarray,
+    destinations: np.ndarray,
+    plan_free: np.ndarray,
+    cell_m: float,
+    walk_leader: np.ndarray,
+    walk_followers: np.ndarray,
+    slot: np.ndarray,
+    h: float,
+) -> np.ndarray:
+    """Preferred velocity of every person: two flow-field cells ahead (or the destination
+    itself on the last cell), then walking-group followers steer to their slot beside and
+    behind their leader while they see it (3 samples on free planning cells, under 4 m),
+    else follow the field 20 % faster to catch up. Standing people get zero."""
+    n = pos.shape[0]
+    prow, pcol = plan_free.shape
+    v_des = np.zeros((n, 2))
+    for i in range(n):
+        if standing[i]:
+            continue
+        c = min(max(int(pos[i, 0] / cell_m), 0), pcol - 1)
+        r = min(max(int(pos[i, 1] / cell_m), 0), prow - 1)
+        flat = nearest_free[r, c]
+        fid = 2 * dest_k[i] + (1 if model[i] == ASTAR else 0)
+        nxt = next_all[fid, next_all[fid, flat]]
+        if nxt == dest_flat[dest_k[i]]:
+            tx = destinations[dest_k[i], 0] + 0.0
+            ty = destinations[dest_k[i], 1] + 0.0
+        else:
+            tx = (nxt % pcol + 0.5) * cell_m + offset[i, 0]
+            ty = (nxt // pcol + 0.5) * cell_m + offset[i, 1]
+        ox = tx - pos[i, 0]
+        oy = ty - pos[i, 1]
+        d = max(math.hypot(ox, oy), 1e-9)
+        s = min(speed[i], d / h)
+        v_des[i, 0] = ox / d * s
+        v_des[i, 1] = oy / d * s
+    for k in range(walk_followers.shape[0]):
+        ld = walk_leader[k]
+        f = walk_followers[k]
+        lx = pos[ld, 0]
+        ly = pos[ld, 1]
+        vx = v_des[ld, 0]
+        vy = v_des[ld, 1]
+        sp = math.hypot(vx, vy)
+        hx = 0.0
+        hy = 0.0
+        if sp > 1e-6:
+            hx = vx / sp
+            hy = vy / sp
+        sx = lx + slot[k, 0] * hx - slot[k, 1] * hy
+        sy = ly + slot[k, 0] * hy + slot[k, 1] * hx
+        ox = sx - pos[f, 0]
+        oy = sy - pos[f, 1]
+        d = math.hypot(ox, oy)
+        los = d < 4.0
+        if los:
+            for t in (0.25, 0.5, 0.75):
+                qx = pos[f, 0] + t * (lx - pos[f, 0])
+                qy = pos[f, 1] + t * (ly - pos[f, 1])
+                qc = min(max(int(qx / cell_m), 0), pcol - 1)
+                qr = min(max(int(qy / cell_m), 0), prow - 1)
+                if not plan_free[qr, qc]:
+                    los = False
+                    break
+        if los:
+            s = min(1.4 * speed[f], d / 0.5) / max(d, 1e-9)
+            v_des[f, 0] = ox * s
+            v_des[f, 1] = oy * s
+        else:
+            v_des[f, 0] *= 1.2
+            v_des[f, 1] *= 1.2
+    return v_des
+
+
+@njit(cache=True, nogil=True)
+def _cell_list(
+    pos: np.ndarray, cell: float
+) -> tuple[np.ndarray, np.ndarray, int, int, float, float]:
+    """People sorted into square bins of side ``cell`` (counting sort): (start, order, ...)."""
+    n = pos.shape[0]
+    x0 = np.min(pos[:, 0])
+    y0 = np.min(pos[:, 1])
+    nx = int((np.max(pos[:, 0]) - x0) / cell) + 1
+    ny = int((np.max(pos[:, 1]) - y0) / cell) + 1
+    counts = np.zeros(nx * ny + 1, dtype=np.int64)
+    b = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        b[i] = int((pos[i, 1] - y0) / cell) * nx + int((pos[i, 0] - x0) / cell)
+        counts[b[i] + 1] += 1
+    for k in range(nx * ny):
+        counts[k + 1] += counts[k]
+    fill = counts[:-1].copy()
+    order = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        order[fill[b[i]]] = i
+        fill[b[i]] += 1
+    return counts, order, nx, ny, x0, y0
+
+
+@njit(cache=True, nogil=True)
+def sfm_velocities(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    v_des: np.ndarray,
+    speed: np.ndarray,
+    is_sfm: np.ndarray,
+    wall_dist: np.ndarray,
+    wall_unit: np.ndarray,
+    radius: float,
+    tau: float,
+    a_people: float,
+    b_people: float,
+    a_wall: float,
+    b_wall: float,
+    h: float,
+    out: np.ndarray,
+) -> None:
+    """Social-force velocities of the SFM people, written into ``out``.
+
+    Goal relaxation is integrated semi-implicitly (stable for substeps as long as tau);
+    person repulsion sums over every person within the cutoff, found through a cell list, so
+    the cost grows with the people near each one rather than with everyone; wall repulsion
+    uses the nearest-obstacle distance. Speed is capped at 1.3x the person's own speed.
+    """
+    n = pos.shape[0]
+    cutoff = 2 * radius + 4 * b_people + 0.5
+    c2 = cutoff * cutoff
+    start, order, nx, ny, x0, y0 = _cell_list(pos, cutoff)
+    for i in range(n):
+        if not is_sfm[i]:
+            continue
+        ax = 0.0
+        ay = 0.0
+        bx = int((pos[i, 0] - x0) / cutoff)
+        by = int((pos[i, 1] - y0) / cutoff)
+        for cy in range(max(by - 1, 0), min(by + 2, ny)):
+            for cx in range(max(bx - 1, 0), min(bx + 2, nx)):
+                cb = cy * nx + cx
+                for s in range(start[cb], start[cb + 1]):
+                    j = order[s]
+                    if j == i:
+                        continue
+                    dx = pos[i, 0] - pos[j, 0]
+                    dy = pos[i, 1] - pos[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= c2:
+                        continue
+                    d = max(math.sqrt(d2), 1e-6)
+                    mag = a_people * math.exp((2 * radius - d) / b_people) / d
+                    ax += mag * dx
+                    ay += mag * dy
+        if math.isfinite(wall_dist[i]):
+            mw = a_wall * math.exp((radius - wall_dist[i]) / b_wall)
+            ax += mw * wall_unit[i, 0]
+            ay += mw * wall_unit[i, 1]
+        g = h / tau
+        vx = (vel[i, 0] + ax * h + v_des[i, 0] * g) / (1.0 + g)
+        vy = (vel[i, 1] + ay * h + v_des[i, 1] * g) / (1.0 + g)
+        sp = math.hypot(vx, vy)
+        cap = min(1.0, 1.3 * speed[i] / max(sp, 1e-9))
+        out[i, 0] = vx * cap
+        out[i, 1] = vy * cap
+
+
+@njit(cache=True, nogil=True)
+def move_people(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    h: float,
+    radius: float,
+    nearest: np.ndarray,
+    res: float,
+    rows: int,
+    cols: int,
+    wall_dist: np.ndarray,
+    wall_unit: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate with wall sliding: the full move, else its x-only part, else its y-only
+    part, the first that keeps ``radius`` clear of obstacles; else stay. Updates
+    ``wall_dist``/``wall_unit`` to the new positions; returns (new positions, velocities)."""
+    n = pos.shape[0]
+    new = pos.copy()
+    out_v = np.zeros((n, 2))
+    for i in range(n):
+        x0 = pos[i, 0]
+        y0 = pos[i, 1]
+        x1 = x0 + vel[i, 0] * h
+        y1 = y0 + vel[i, 1] * h
+        for cand in range(3):
+            cx = x1 if cand != 2 else x0
+            cy = y1 if cand != 1 else y0
+            d, ux, uy = _point_obstacle(cx, cy, nearest, res, rows, cols)
+            if d >= radius:
+                new[i, 0] = cx
+                new[i, 1] = cy
+                wall_dist[i] = d
+                wall_unit[i, 0] = ux
+                wall_unit[i, 1] = uy
+                break
+        out_v[i, 0] = (new[i, 0] - x0) / h
+        out_v[i, 1] = (new[i, 1] - y0) / h
+    return new, out_v
+
+
+@njit(cache=True, nogil=True)
+def grid_ranges(
+    ox: float,
+    oy: float,
+    dirs: np.ndarray,
+    radii: np.ndarray,
+    occupied: np.ndarray,
+    res: float,
+    range_m: float,
+) -> np.ndarray:
+    """Each ray sampled at ``radii``: range to the first sample in an occupied cell (or
+    outside the grid), minus half a sample step; ``range_m`` if none."""
+    rows, cols = occupied.shape
+    nb = dirs.shape[0]
+    half = 0.5 * (radii[1] - radii[0]) if radii.shape[0] > 1 else 0.5 * radii[0]
+    out = np.full(nb, range_m)
+    for b in range(nb):
+        dx = dirs[b, 0]
+        dy = dirs[b, 1]
+        for s in range(radii.shape[0]):
+            x = ox + dx * radii[s]
+            y = oy + dy * radii[s]
+            c = math.floor(x / res)
+            r = math.floor(y / res)
+            if c < 0 or r < 0 or c >= cols or r >= rows or occupied[r, c]:
+                out[b] = min(radii[s] - half, range_m)
+                break
+    return out
+
+
+@njit(cache=True, nogil=True)
+def people_ranges(
+    ox: float,
+    oy: float,
+    people: np.ndarray,
+    radius: float,
+    dirs: np.ndarray,
+    range_m: float,
+    ranges: np.ndarray,
+) -> np.ndarray:
+    """``ranges`` shortened where a beam meets a person's circle first (analytic hit); every
+    beam reads 0 when the origin is inside a person."""
+    nb = dirs.shape[0]
+    inc = 2 * math.pi / nb
+    out = ranges.copy()
+    for p in range(people.shape[0]):
+        rx = people[p, 0] - ox
+        ry = people[p, 1] - oy
+        dist = math.hypot(rx, ry)
+        if dist >= range_m + radius:
+            continue
+        if dist <= radius:
+            return np.zeros(nb)
+        half = math.asin(min(1.0, radius / dist))
+        k = math.ceil(half / inc) + 1
+        centre = round(math.atan2(ry, rx) / inc)
+        for m in range(-k, k + 1):
+            b = (centre + m) % nb
+            t = dirs[b, 0] * rx + dirs[b, 1] * ry
+            if t <= 0:
+                continue
+            disc = radius * radius - (dist * dist - t * t)
+            if disc >= 0:
+                out[b] = min(out[b], t - math.sqrt(disc))
+    for b in range(nb):
+        out[b] = min(out[b], range_m)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def flow_field(
+    free: np.ndarray, cost: np.ndarray, dest: int, offs: np.ndarray, steps: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Backward Dijkstra from ``dest`` on the 8-connected free grid without corner cutting
+    (edge weight = step length x mean cell cost), and each cell's optimal next cell: the
+    neighbour minimising dist + weight, first in ``offs`` order on ties. Unreachable cells
+    keep dist inf and point to themselves."""
+    rows, cols = free.shape
+    n = rows * cols
+    dist = np.full(n, np.inf)
+    done = np.zeros(n, dtype=np.bool_)
+    dist[dest] = 0.0
+    heap = [(0.0, dest)]
+    nk = offs.shape[0]
+    while len(heap):
+        d, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        ur = u // cols
+        uc = u % cols
+        for k in range(nk):
+            w = _edge(free, cost, ur, uc, offs[k, 0], offs[k, 1], steps[k])
+            if w < 0:
+                continue
+            v = (ur + offs[k, 0]) * cols + uc + offs[k, 1]
+            nd = d + w
+            if nd < dist[v]:
+                dist[v] = nd
+                heapq.heappush(heap, (nd, v))
+    nxt = np.arange(n)
+    for u in range(n):
+        if u == dest or not free[u // cols, u % cols]:
+            continue
+        ur = u // cols
+        uc = u % cols
+        best = np.inf
+        for k in range(nk):
+            w = _edge(free, cost, ur, uc, offs[k, 0], offs[k, 1], steps[k])
+            if w < 0:
+                continue
+            v = (ur + offs[k, 0]) * cols + uc + offs[k, 1]
+            cand = dist[v] + w
+            if cand < best:
+                best = cand
+                nxt[u] = v
+    return dist, nxt
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _edge(
+    free: np.ndarray, cost: np.ndarray, r: int, c: int, dr: int, dc: int, step: float
+) -> float:
+    """Weight of the edge (r, c) -> (r+dr, c+dc), or -1 if it does not exist."""
+    rows, cols = free.shape
+    nr = r + dr
+    nc = c + dc
+    if nr < 0 or nr >= rows or nc < 0 or nc >= cols or not free[nr, nc]:
+        return -1.0
+    if dr != 0 and dc != 0 and not (free[r + dr, c] and free[r, c + dc]):
+        return -1.0
+    return step * 0.5 * (cost[r, c] + cost[nr, nc])

@@ -1,0 +1,109 @@
+"""The compiled kernels against plain reference computations (scipy, brute force)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from sango_sim import kernels
+from sango_sim.planning.flow import _OFFS, _STEP, FlowField
+from sango_sim.worlds.grid import WALL, GridMap
+
+
+def _random_grid(rng: np.random.Generator, rows: int = 30, cols: int = 40) -> GridMap:
+    cells = np.zeros((rows, cols), dtype=np.int8)
+    cells[rng.random((rows, cols)) < 0.15] = WALL
+    return GridMap(cells, 0.25)
+
+
+def test_obstacle_distance_matches_brute_force_over_every_square() -> None:
+    rng = np.random.default_rng(3)
+    g = _random_grid(rng)
+    pts = rng.uniform(0, [g.width_m, g.height_m], (400, 2))
+    d, u = g.obstacle_distance(pts)
+    r, c = np.nonzero(g.occupied)
+    lo = np.stack([c * 0.25, r * 0.25], 1)
+    q = np.clip(pts[:, None, :], lo, lo + 0.25)
+    brute = np.hypot(*(pts[:, None, :] - q).transpose(2, 0, 1)).min(axis=1)
+    # The 9-candidate lookup is exact whenever the nearest square lies within one cell of the
+    # point's own nearest cell, which holds for points this close to obstacles.
+    close = brute < 0.5
+    assert close.sum() > 200
+    np.testing.assert_allclose(d[close], brute[close], atol=1e-12)
+    assert np.all(d >= brute - 1e-12)
+    inside = d == 0
+    np.testing.assert_allclose(np.hypot(u[~inside, 0], u[~inside, 1]), 1.0)
+    assert np.all(u[inside] == 0)
+
+
+def _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, r, tau, a, b, aw, bw, h):
+    cutoff = 2 * r + 4 * b + 0.5
+    diff = pos[:, None, :] - pos[None, :, :]
+    d = np.hypot(diff[..., 0], diff[..., 1])
+    np.fill_diagonal(d, np.inf)
+    near = d < cutoff
+    dd = np.maximum(d, 1e-6)
+    f = np.where(near, a * np.exp((2 * r - dd) / b) / dd, 0.0)[..., None] * diff
+    acc = f.sum(axis=1) + (aw * np.exp((r - wd) / bw))[:, None] * wu
+    g = h / tau
+    v = (vel + acc * h + v_des * g) / (1 + g)
+    sp = np.hypot(v[:, 0], v[:, 1])
+    v *= np.minimum(1.0, 1.3 * speed / np.maximum(sp, 1e-9))[:, None]
+    return np.where(is_sfm[:, None], v, v_des)
+
+
+@pytest.mark.parametrize("n", [2, 30, 400])
+def test_sfm_cell_list_matches_dense_pairs(n: int) -> None:
+    rng = np.random.default_rng(n)
+    side = math.sqrt(n) * 1.2
+    pos = rng.uniform(0, side, (n, 2))
+    vel = rng.normal(0, 0.5, (n, 2))
+    v_des = rng.normal(0, 1.0, (n, 2))
+    speed = rng.uniform(0.5, 1.4, n)
+    is_sfm = rng.random(n) < 0.7
+    wd = rng.uniform(0.3, 3.0, n)
+    ang = rng.uniform(0, 2 * np.pi, n)
+    wu = np.stack([np.cos(ang), np.sin(ang)], 1)
+    args = (0.3, 0.5, 2.0, 0.3, 3.0, 0.2, 0.25)
+    out = v_des.copy()
+    kernels.sfm_velocities(pos, vel, v_des, speed, is_sfm, wd, wu, *args, out)
+    ref = _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, *args)
+    np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-12)
+
+
+def test_flow_field_distances_match_scipy_dijkstra() -> None:
+    rng = np.random.default_rng(5)
+    free = rng.random((25, 31)) > 0.2
+    free[12, 15] = True
+    cost = 1.0 + rng.random(free.shape)
+    rows, cols = free.shape
+    src, dst, w = [], [], []
+    for u in range(rows * cols):
+        r, c = divmod(u, cols)
+        if not free[r, c]:
+            continue
+        for (dr, dc), step in zip(_OFFS, _STEP):
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < rows and 0 <= nc < cols and free[nr, nc]):
+                continue
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                continue
+            src.append(u)
+            dst.append(nr * cols + nc)
+            w.append(step * 0.5 * (cost[r, c] + cost[nr, nc]))
+    graph = coo_matrix((w, (src, dst)), shape=(rows * cols,) * 2).tocsr()
+    ref = dijkstra(graph, directed=True, indices=12 * cols + 15).reshape(rows, cols)
+    field = FlowField(free, (12, 15), cost)
+    np.testing.assert_allclose(field.dist, ref, rtol=1e-12)
+    # every reachable cell's next cell realises its distance
+    for r, c in zip(*np.nonzero(field.reachable)):
+        if (r, c) == (12, 15):
+            continue
+        nr, nc = divmod(int(field.next_flat[r * cols + c]), cols)
+        step = math.sqrt(2) if (nr != r and nc != c) else 1.0
+        hop = step * 0.5 * (cost[r, c] + cost[nr, nc])
+        assert field.dist[r, c] == pytest.approx(field.dist[nr, nc] + hop, rel=1e-12)

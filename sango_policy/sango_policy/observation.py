@@ -6,12 +6,14 @@ training and on the robot is the same function of the same state (no train/deplo
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from sango_sim.params import param, validate_fields
@@ -86,12 +88,85 @@ def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict
     return gym.spaces.Dict(spaces)
 
 
-def _pool(scan: NDArray[np.float64], bins: int) -> NDArray[np.float64]:
-    n = len(scan)
-    if n % bins == 0:
-        return scan.reshape(bins, n // bins).min(axis=1)
-    edges = np.linspace(0, n, bins + 1).astype(int)
-    return np.array([scan[a : max(b, a + 1)].min() for a, b in zip(edges[:-1], edges[1:])])
+@njit(cache=True, nogil=True)
+def _block_edges(n: int, blocks: int) -> NDArray[np.int64]:
+    return np.linspace(0, n, blocks + 1).astype(np.int64)
+
+
+@njit(cache=True, nogil=True)
+def _sensor_features(
+    scan: NDArray[np.float64],
+    static_scan: NDArray[np.float64],
+    angle_min: float,
+    ax: float,
+    ay: float,
+    people_xy: NDArray[np.float64],
+    people_vel: NDArray[np.float64],
+    range_m: float,
+    view_range_m: float,
+    max_speed: float,
+    scan_bins: int,
+    sectors: int,
+    k_people: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(scan, static, people) entries of the observation, unclipped (see build_observation)."""
+    n = scan.shape[0]
+    edges = _block_edges(n, scan_bins)
+    pooled = np.empty(scan_bins)
+    for b in range(scan_bins):
+        lo = edges[b]
+        hi = max(edges[b + 1], lo + 1)
+        m = np.inf
+        for i in range(lo, hi):
+            v = scan[i] if math.isfinite(scan[i]) else range_m  # NaN/inf: nothing in range
+            m = min(m, min(max(v, 0.0), range_m))
+        pooled[b] = m / range_m
+    ns = static_scan.shape[0]
+    edges = _block_edges(ns, sectors)
+    static = np.zeros(3 * sectors)
+    for b in range(sectors):
+        lo = edges[b]
+        hi = max(edges[b + 1], lo + 1)
+        best = np.inf
+        j = lo
+        for i in range(lo, hi):
+            v = static_scan[i] if math.isfinite(static_scan[i]) else range_m
+            v = min(v, range_m)
+            if v < best:
+                best = v
+                j = i
+        if best < range_m:
+            ang = angle_min + j * (2 * np.pi / ns)
+            static[3 * b] = best / range_m
+            static[3 * b + 1] = math.cos(ang)
+            static[3 * b + 2] = math.sin(ang)
+        else:
+            static[3 * b] = 1.0
+    people = np.zeros(6 * k_people)
+    npl = people_xy.shape[0]
+    dist = np.empty(npl)
+    for i in range(npl):
+        dist[i] = math.hypot(people_xy[i, 0] - ax, people_xy[i, 1] - ay)
+    order = np.argsort(dist, kind="mergesort")  # stable: ties keep row order
+    k = 0
+    has_vel = people_vel.shape[0] == npl
+    for i in order:
+        if k == k_people:
+            break
+        d = dist[i]
+        if not (math.isfinite(d) and d <= view_range_m):
+            continue
+        dd = max(d, 1e-9)
+        people[6 * k] = d / range_m
+        people[6 * k + 1] = (people_xy[i, 0] - ax) / dd
+        people[6 * k + 2] = (people_xy[i, 1] - ay) / dd
+        if has_vel:
+            for c in range(2):
+                v = people_vel[i, c]
+                people[6 * k + 3 + c] = (v if math.isfinite(v) else 0.0) / max_speed
+        people[6 * k + 5] = 1.0
+        k += 1
+    return pooled, static, people
 
 
 def build_observation(
@@ -120,56 +195,23 @@ def build_observation(
     wp = np.asarray(inp.waypoint_xy, dtype=float) - a
     wn = float(np.hypot(*wp))
     out["waypoint"] = wp / max(wn, cfg.waypoint_lookahead_m) if wn > 0 else np.zeros(2)
-    scan = np.asarray(inp.scan, dtype=float)
-    scan = np.where(np.isfinite(scan), scan, rng)  # NaN/inf beams read as nothing in range
-    out["scan"] = _pool(np.clip(scan, 0, rng), cfg.scan_bins) / rng
-    st = np.asarray(inp.static_scan, dtype=float)
-    st = np.minimum(np.where(np.isfinite(st), st, rng), rng)
-    n = len(st)
-    ns = cfg.static_sectors
-    if n % ns == 0:
-        blocks = st.reshape(ns, n // ns)
-        j = np.argmin(blocks, axis=1) + np.arange(ns) * (n // ns)
-    else:
-        edges = np.linspace(0, n, ns + 1).astype(int)
-        j = np.array(
-            [
-                lo + int(np.argmin(st[lo : max(hi, lo + 1)]))
-                for lo, hi in zip(edges[:-1], edges[1:])
-            ]
-        )
-    ang = inp.scan_angle_min + j * (2 * np.pi / n)
-    d = st[j]
-    hit = d < rng
-    sec = np.stack(
-        [
-            np.where(hit, d / rng, 1.0),
-            np.where(hit, np.cos(ang), 0.0),
-            np.where(hit, np.sin(ang), 0.0),
-        ],
-        axis=1,
-    )
-    out["static"] = sec.ravel()
-    ppl = np.zeros((cfg.k_people, 6))
     pxy = np.asarray(inp.people_xy, dtype=float).reshape(-1, 2)
     pv = np.asarray(inp.people_vel, dtype=float).reshape(-1, 2)
-    if len(pxy):
-        rel = pxy - a
-        dist = np.hypot(rel[:, 0], rel[:, 1])
-        ok = np.isfinite(dist) & (dist <= cfg.view_range_m)
-        idx = np.nonzero(ok)[0]
-        idx = idx[np.argsort(dist[idx], kind="stable")][: cfg.k_people]
-        if len(idx):
-            d = np.maximum(dist[idx], 1e-9)
-            v = pv[idx] if len(pv) == len(pxy) else np.zeros((len(idx), 2))
-            v = np.where(np.isfinite(v), v, 0.0) / cfg.max_speed_mps
-            k = len(idx)
-            ppl[:k, 0] = d / rng
-            ppl[:k, 1] = rel[idx, 0] / d
-            ppl[:k, 2] = rel[idx, 1] / d
-            ppl[:k, 3:5] = v
-            ppl[:k, 5] = 1.0
-    out["people"] = ppl.ravel()
+    out["scan"], out["static"], out["people"] = _sensor_features(
+        np.ascontiguousarray(inp.scan, dtype=float),
+        np.ascontiguousarray(inp.static_scan, dtype=float),
+        float(inp.scan_angle_min),
+        float(a[0]),
+        float(a[1]),
+        np.ascontiguousarray(pxy),
+        np.ascontiguousarray(pv),
+        float(rng),
+        float(cfg.view_range_m),
+        float(cfg.max_speed_mps),
+        cfg.scan_bins,
+        cfg.static_sectors,
+        cfg.k_people,
+    )
     if grouping:
         grp = np.zeros((cfg.k_groups, 6))
         views = sorted(inp.groups, key=lambda gv: float(np.hypot(*(np.asarray(gv.centroid) - a))))

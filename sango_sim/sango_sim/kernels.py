@@ -8,7 +8,6 @@ take and return plain arrays.
 
 from __future__ import annotations
 
-import heapq
 import math
 
 import numpy as np
@@ -282,26 +281,36 @@ def grid_ranges(
     dirs: np.ndarray,
     radii: np.ndarray,
     occupied: np.ndarray,
+    clear: np.ndarray,
     res: float,
     range_m: float,
 ) -> np.ndarray:
-    """Each ray sampled at ``radii``: range to the first sample in an occupied cell (or
-    outside the grid), minus half a sample step; ``range_m`` if none."""
+    """Each ray sampled at ``radii`` (evenly spaced): range to the first sample in an occupied
+    cell (or outside the grid), minus half a sample step; ``range_m`` if none.
+
+    ``clear[r, c]`` is a lower bound (m) on the distance from any point of cell (r, c) to any
+    occupied cell; samples closer than that to the current one are free and skipped, so open
+    space costs a few lookups per ray, with the same result as testing every sample.
+    """
     rows, cols = occupied.shape
     nb = dirs.shape[0]
-    half = 0.5 * (radii[1] - radii[0]) if radii.shape[0] > 1 else 0.5 * radii[0]
+    ns = radii.shape[0]
+    step = radii[1] - radii[0] if ns > 1 else radii[0]
     out = np.full(nb, range_m)
     for b in range(nb):
         dx = dirs[b, 0]
         dy = dirs[b, 1]
-        for s in range(radii.shape[0]):
+        s = 0
+        while s < ns:
             x = ox + dx * radii[s]
             y = oy + dy * radii[s]
             c = math.floor(x / res)
             r = math.floor(y / res)
             if c < 0 or r < 0 or c >= cols or r >= rows or occupied[r, c]:
-                out[b] = min(radii[s] - half, range_m)
+                out[b] = min(radii[s] - 0.5 * step, range_m)
                 break
+            free_ahead = math.ceil(clear[r, c] / step) - 1  # samples within the bound
+            s += max(1, free_ahead)
     return out
 
 
@@ -357,10 +366,19 @@ def flow_field(
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
     dist[dest] = 0.0
-    heap = [(0.0, dest)]
+    # Binary heap of (key, node) in two arrays, lazy deletion: at most one entry per improved
+    # edge, so 8 per cell bounds it.
+    hkey = np.empty(8 * n + 1)
+    hnode = np.empty(8 * n + 1, dtype=np.int64)
+    hkey[0] = 0.0
+    hnode[0] = dest
+    size = 1
     nk = offs.shape[0]
-    while len(heap):
-        d, u = heapq.heappop(heap)
+    while size:
+        d = hkey[0]
+        u = hnode[0]
+        size -= 1
+        _sift_down(hkey, hnode, size)
         if done[u]:
             continue
         done[u] = True
@@ -374,7 +392,8 @@ def flow_field(
             nd = d + w
             if nd < dist[v]:
                 dist[v] = nd
-                heapq.heappush(heap, (nd, v))
+                _sift_up(hkey, hnode, size, nd, v)
+                size += 1
     nxt = np.arange(n)
     for u in range(n):
         if u == dest or not free[u // cols, u % cols]:
@@ -407,3 +426,42 @@ def _edge(
     if dr != 0 and dc != 0 and not (free[r + dr, c] and free[r, c + dc]):
         return -1.0
     return step * 0.5 * (cost[r, c] + cost[nr, nc])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sift_up(hkey: np.ndarray, hnode: np.ndarray, size: int, key: float, node: int) -> None:
+    """Insert (key, node) into the heap of ``size`` entries (ties: lower node first)."""
+    i = size
+    while i > 0:
+        parent = (i - 1) >> 1
+        pk = hkey[parent]
+        if pk < key or (pk == key and hnode[parent] <= node):
+            break
+        hkey[i] = pk
+        hnode[i] = hnode[parent]
+        i = parent
+    hkey[i] = key
+    hnode[i] = node
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _sift_down(hkey: np.ndarray, hnode: np.ndarray, size: int) -> None:
+    """After popping the root: move the last entry (index ``size``) into place."""
+    key = hkey[size]
+    node = hnode[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and (
+            hkey[c + 1] < hkey[c] or (hkey[c + 1] == hkey[c] and hnode[c + 1] < hnode[c])
+        ):
+            c += 1
+        if key < hkey[c] or (key == hkey[c] and node <= hnode[c]):
+            break
+        hkey[i] = hkey[c]
+        hnode[i] = hnode[c]
+        i = c
+    hkey[i] = key
+    hnode[i] = node

@@ -16,6 +16,7 @@ from .config import SimConfig
 from .errors import PlacementError
 from .pedestrians import Crowd
 from .planning.goal_path import GoalPath, path_mask
+from .planning.plan_grid import PlanGrid
 from .sensors import Lidar
 from .worlds import BOUNDARY, FREE, GridMap, blueprint_to_cells, build_cog_cells, load_blueprint
 from .worlds.blueprint import resolve_blueprint
@@ -41,6 +42,17 @@ class StepInfo:
     timeout: bool
 
 
+@dataclass(frozen=True)
+class _StaticWorld:
+    """What depends only on the static cells: built once for a blueprint world."""
+
+    grid: GridMap
+    lidar: Lidar
+    path_mask: NDArray[np.bool_]  # cells the robot's start, goal and shortest path may use
+    labels: NDArray[np.int32]  # connected regions of path_mask
+    plan: PlanGrid  # the people's planning grid
+
+
 class Simulator:
     """A SANGO world. ``reset(seed)`` then ``step(action)`` until ``reached_goal`` or timeout."""
 
@@ -49,6 +61,7 @@ class Simulator:
         self._seed = seed
         self.rng = np.random.default_rng(seed)
         self._static_cells: NDArray[np.int8] | None = None
+        self._world: _StaticWorld | None = None
         if config.world.kind == "mosang":
             path = resolve_blueprint(config.world.blueprint)
             grey = load_blueprint(path)
@@ -68,19 +81,29 @@ class Simulator:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.episode += 1
-        if self._static_cells is not None:
+        if self._static_cells is None or self._world is None:
+            # A MOSANG blueprint is the same every episode: its grid, sensor tables, start/goal
+            # corridor and people's planning grid are built once; a COG hall is new each time.
             cells = self._static_cells
-        else:
-            cells = build_cog_cells(cfg.world, self.rng)
-        self.grid = GridMap(cells, cfg.world.resolution_m)
-        self.lidar = Lidar(cfg.lidar, self.grid)
-        self.agent_xy, self.goal_xy = self._sample_start_goal()
+            if cells is None:
+                cells = build_cog_cells(cfg.world, self.rng)
+            grid = GridMap(cells, cfg.world.resolution_m)
+            mask = path_mask(grid, cfg.agent.clearance_m)
+            labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+            self._world = _StaticWorld(
+                grid, Lidar(cfg.lidar, grid), mask, labels, Crowd.plan_grid(grid, cfg.people)
+            )
+        w = self._world
+        self.grid = w.grid
+        self.lidar = w.lidar
+        self.agent_xy, self.goal_xy = self._sample_start_goal(w)
         self.crowd = Crowd(
             cfg.people,
             self.grid,
             self.rng,
             keep_clear=[self.agent_xy, self.goal_xy],
             keep_clear_m=max(1.0, cfg.agent.radius_m + cfg.people.radius_m + 0.5),
+            plan=w.plan,
         )
         self.t = 0
         self.trail = [self.agent_xy.copy()]
@@ -93,18 +116,19 @@ class Simulator:
         )
         return info
 
-    def _sample_start_goal(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def _sample_start_goal(
+        self, w: _StaticWorld
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         cfg = self.config.agent
-        g = self.grid
-        mask = path_mask(g, cfg.clearance_m)
+        g = w.grid
+        mask = w.path_mask
         rows, cols = np.nonzero(mask)
         if len(rows) < 2:
             raise PlacementError(
                 f"agent.clearance_m: no free cell keeps {cfg.clearance_m:g} m from obstacles"
             )
         centers = g.center_of(rows, cols)
-        labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
-        lab = labels[rows, cols]
+        lab = w.labels[rows, cols]
         cand = np.arange(len(rows))
         for _ in range(200):
             a = int(self.rng.choice(cand))

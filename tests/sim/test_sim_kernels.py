@@ -107,3 +107,23 @@ def test_flow_field_distances_match_scipy_dijkstra() -> None:
         step = math.sqrt(2) if (nr != r and nc != c) else 1.0
         hop = step * 0.5 * (cost[r, c] + cost[nr, nc])
         assert field.dist[r, c] == pytest.approx(field.dist[nr, nc] + hop, rel=1e-12)
+
+
+def test_lidar_skipping_matches_testing_every_sample() -> None:
+    from sango_sim.config import LidarConfig
+    from sango_sim.sensors import Lidar
+
+    rng = np.random.default_rng(11)
+    cells = np.zeros((60, 80), dtype=np.int8)
+    cells[rng.random(cells.shape) < 0.02] = WALL  # scattered specks, no boundary ring
+    g = GridMap(cells, 0.1)
+    lidar = Lidar(LidarConfig(n_beams=360, range_m=8.0), g)
+    for origin in rng.uniform([0.5, 0.5], [7.5, 5.5], (20, 2)):
+        pts = origin + lidar.dirs[:, None, :] * lidar.radii[None, :, None]
+        c = np.floor(pts[..., 0] / 0.1).astype(int)
+        r = np.floor(pts[..., 1] / 0.1).astype(int)
+        out = (c < 0) | (r < 0) | (c >= 80) | (r >= 60)
+        hit = out | g.occupied[np.clip(r, 0, 59), np.clip(c, 0, 79)]
+        step = lidar.radii[1] - lidar.radii[0]
+        ref = np.where(hit.any(1), lidar.radii[hit.argmax(1)] - step / 2, 8.0)
+        np.testing.assert_array_equal(lidar.grid_ranges(origin), np.minimum(ref, 8.0))

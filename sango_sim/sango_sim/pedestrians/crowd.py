@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import ndimage
 
 from .. import kernels
 from ..config import PeopleConfig
@@ -39,12 +38,15 @@ class Crowd:
         rng: np.random.Generator,
         keep_clear: list[NDArray[np.float64]] | None = None,
         keep_clear_m: float = 1.0,
+        plan: PlanGrid | None = None,
     ) -> None:
+        """``plan``: the planning grid of ``grid`` for these people, if already built (see
+        :meth:`plan_grid`)."""
         self.cfg = cfg
         self.grid = grid
         self.rng = rng
         self.radius_m = cfg.radius_m
-        self.plan = PlanGrid(grid, cfg.plan_cell_m, cfg.radius_m + 0.02)
+        self.plan = plan if plan is not None else self.plan_grid(grid, cfg)
         n = cfg.n_dynamic
         self.n = n
         self.pos = np.zeros((n, 2))
@@ -65,9 +67,7 @@ class Crowd:
             raise PlacementError("people: no free space wide enough for a person to stand")
         self._build_fields()
         self._place(keep_clear or [], keep_clear_m)
-        # Nearest free planning cell of every planning cell (people pushed into a blocked cell).
-        _, idx = ndimage.distance_transform_edt(~self.plan.free, return_indices=True)
-        self._nearest_free = idx[0] * self.plan.cols + idx[1]
+        self._nearest_free = self.plan.nearest_free_flat
         leaders, followers, slots = [], [], []
         for idx in self.groups:
             if self.standing[idx[0]]:
@@ -91,6 +91,11 @@ class Crowd:
         )
 
     # ----------------------------------------------------------------- set-up
+    @staticmethod
+    def plan_grid(grid: GridMap, cfg: PeopleConfig) -> PlanGrid:
+        """The planning grid people of ``cfg`` walk on in ``grid`` (cells keep their radius)."""
+        return PlanGrid(grid, cfg.plan_cell_m, cfg.radius_m + 0.02)
+
     def _build_fields(self) -> None:
         k = min(N_DESTINATIONS, self.plan.n_main)
         self.destinations = np.array([self.plan.random_free(self.rng) for _ in range(k)])
@@ -191,18 +196,20 @@ class Crowd:
 
     # ----------------------------------------------------------------- motion
     def _respawn(self, moving: NDArray[np.int64]) -> None:
-        d = np.hypot(*(self.pos[moving] - self.destinations[self.dest_k[moving]]).T)
-        arrived = moving[d < ARRIVE_M]
+        """People (and whole walking groups) at their destination pick another one."""
+        rel = self.pos[moving] - self.destinations[self.dest_k[moving]]
+        arrived = moving[np.einsum("ij,ij->i", rel, rel) < ARRIVE_M * ARRIVE_M]
+        n_dest = len(self.destinations)
+        if len(arrived) == 0 or n_dest < 2:
+            return
         done: set[int] = set()
         for i in arrived.tolist():
             if i in done:
                 continue
             g = self.group_of[i]
             idx = self.groups[g] if g >= 0 else np.array([i])
-            choices = [k for k in range(len(self.destinations)) if k != self.dest_k[i]]
-            if not choices:
-                continue
-            self.dest_k[idx] = int(self.rng.choice(choices))
+            k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
+            self.dest_k[idx] = k + (k >= self.dest_k[i])
             self._new_offsets(idx)
             self.arrivals += 1
             done.update(idx.tolist())

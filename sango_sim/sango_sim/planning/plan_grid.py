@@ -33,6 +33,12 @@ class PlanGrid:
         sizes[0] = 0
         self.main_label = int(np.argmax(sizes)) if n else 0
         self._main_cells = np.argwhere(self.labels == self.main_label) if n else np.zeros((0, 2))
+        # Flat index of the nearest free cell of every cell (a person pushed into a blocked one).
+        if self.free.any():
+            _, idx = ndimage.distance_transform_edt(~self.free, return_indices=True)
+            self.nearest_free_flat: NDArray[np.int64] = idx[0] * self.cols + idx[1]
+        else:
+            self.nearest_free_flat = np.zeros(self.free.shape, dtype=np.int64)
 
     def cell_of(self, xy: NDArray[np.float64]) -> tuple[int, int]:
         c = min(max(int(xy[0] / self.cell_m), 0), self.cols - 1)

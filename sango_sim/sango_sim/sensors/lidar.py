@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from .. import kernels
 from ..config import LidarConfig
@@ -13,8 +14,9 @@ from ..worlds.grid import GridMap
 class Lidar:
     """``n_beams`` rays over 2*pi starting at angle 0 (the +x axis), counter-clockwise.
 
-    Grid hits are found by sampling each ray every half cell: a range is exact to within half
-    a cell. Circle hits are analytic. Ranges beyond ``range_m`` read ``range_m``.
+    Grid hits are found by sampling each ray every half cell (free space known to be clear is
+    skipped): a range is exact to within half a cell. Circle hits are analytic. Ranges beyond
+    ``range_m`` read ``range_m``.
     """
 
     def __init__(self, cfg: LidarConfig, grid: GridMap) -> None:
@@ -28,6 +30,12 @@ class Lidar:
         self.radii = np.arange(step, cfg.range_m + step, step)
         self._occ = np.ascontiguousarray(grid.occupied)
         self._res = grid.resolution_m
+        # Lower bound on the distance from any point of a cell to any occupied cell or to the
+        # outside of the grid (a ring of occupied cells around it): centre distance minus half
+        # a diagonal at each end (see kernels.grid_ranges).
+        ring = np.pad(grid.occupied, 1, constant_values=True)
+        centre = ndimage.distance_transform_edt(~ring)[1:-1, 1:-1] * grid.resolution_m
+        self._clear = np.maximum(centre - np.sqrt(2.0) * grid.resolution_m, 0.0)
 
     @property
     def angle_increment(self) -> float:
@@ -51,7 +59,7 @@ class Lidar:
         """Ranges against walls, static obstacles and the boundary only."""
         x, y = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))
         return kernels.grid_ranges(
-            x, y, self.dirs, self.radii, self._occ, self._res, self.cfg.range_m
+            x, y, self.dirs, self.radii, self._occ, self._clear, self._res, self.cfg.range_m
         )
 
     def people_ranges(

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from sango_sim.params import param, validate_fields
+from sango_sim.params import from_dict, param, validate_fields
 
 from .errors import PolicyError
+from .reward import RewardConfig
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,13 @@ def _atomic_save(model: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def make_vec_env(scenarios: tuple[str, ...], grouping: bool, n_envs: int, seed: int) -> Any:
+def make_vec_env(
+    scenarios: tuple[str, ...],
+    grouping: bool,
+    n_envs: int,
+    seed: int,
+    reward: RewardConfig | None = None,
+) -> Any:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -103,7 +110,9 @@ def make_vec_env(scenarios: tuple[str, ...], grouping: bool, n_envs: int, seed: 
 
     def factory(rank: int) -> Any:
         def _make() -> Any:
-            env = SangoEnv(scenario=scenarios[0], scenarios=scenarios, grouping=grouping)
+            env = SangoEnv(
+                scenario=scenarios[0], scenarios=scenarios, grouping=grouping, reward=reward
+            )
             env.reset(seed=seed + rank)
             return Monitor(env)
 
@@ -121,8 +130,12 @@ def train(
     cfg: TrainConfig | None = None,
     resume: Path | None = None,
     progress: bool = True,
+    reward: RewardConfig | None = None,
 ) -> Path:
-    """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json)."""
+    """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
+
+    ``reward``: the training reward (default: the paper's); a resumed run without one keeps
+    the reward its run.json recorded."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -131,7 +144,11 @@ def train(
     torch.set_num_threads(1)
     cfg = cfg or TrainConfig()
     out.mkdir(parents=True, exist_ok=True)
-    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed)
+    if reward is None and resume is not None and (resume / "run.json").is_file():
+        recorded = json.loads((resume / "run.json").read_text()).get("reward")
+        if recorded:
+            reward = from_dict(RewardConfig, recorded, prefix="reward.")
+    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed, reward)
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     ckpt = out / "checkpoint.zip"
@@ -178,6 +195,7 @@ def train(
         "seed": seed,
         "steps": steps,
         "train": asdict(cfg),
+        "reward": asdict(reward or RewardConfig()),
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 

@@ -15,7 +15,7 @@ from .actions import STAY, move_delta
 from .config import SimConfig
 from .errors import PlacementError
 from .pedestrians import Crowd
-from .planning.goal_path import GoalPath, path_mask
+from .planning.goal_path import GoalPath, nearest_mask_cells, path_mask
 from .planning.plan_grid import PlanGrid
 from .sensors import Lidar
 from .worlds import BOUNDARY, FREE, GridMap, blueprint_to_cells, build_cog_cells, load_blueprint
@@ -49,6 +49,7 @@ class _StaticWorld:
     grid: GridMap
     lidar: Lidar
     path_mask: NDArray[np.bool_]  # cells the robot's start, goal and shortest path may use
+    mask_nearest: NDArray[np.int64]  # nearest path_mask cell of every cell
     labels: NDArray[np.int32]  # connected regions of path_mask
     plan: PlanGrid  # the people's planning grid
 
@@ -91,7 +92,12 @@ class Simulator:
             mask = path_mask(grid, cfg.agent.clearance_m)
             labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
             self._world = _StaticWorld(
-                grid, Lidar(cfg.lidar, grid), mask, labels, Crowd.plan_grid(grid, cfg.people)
+                grid,
+                Lidar(cfg.lidar, grid),
+                mask,
+                nearest_mask_cells(mask),
+                labels,
+                Crowd.plan_grid(grid, cfg.people),
             )
         w = self._world
         self.grid = w.grid
@@ -138,7 +144,7 @@ class Simulator:
                 continue
             b = int(self.rng.choice(far))
             start, goal = centers[a].copy(), centers[b].copy()
-            self.goal_path = GoalPath(g, goal, cfg.clearance_m, mask)
+            self.goal_path = GoalPath(g, goal, cfg.clearance_m, mask, w.mask_nearest)
             if np.isfinite(self.goal_path.geodesic_m(start)):
                 return start, goal
         raise PlacementError(

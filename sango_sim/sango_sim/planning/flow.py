@@ -40,16 +40,6 @@ class FlowField:
         self.next_flat: NDArray[np.int64] = nxt
         self.reachable: NDArray[np.bool_] = np.isfinite(self.dist)
 
-    def next_cells(
-        self, rows: NDArray[np.int64], cols: NDArray[np.int64], hops: int = 1
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-        """The cell ``hops`` steps along the optimal path from each given cell."""
-        ncols = self.shape[1]
-        flat = rows * ncols + cols
-        for _ in range(hops):
-            flat = self.next_flat[flat]
-        return flat // ncols, flat % ncols
-
     def path(self, start: tuple[int, int], max_len: int = 100_000) -> list[tuple[int, int]]:
         """The recorded optimal path of cells from ``start`` to the destination."""
         ncols = self.shape[1]

@@ -29,6 +29,12 @@ def path_mask(grid: GridMap, clearance_m: float) -> NDArray[np.bool_]:
     return mask
 
 
+def nearest_mask_cells(mask: NDArray[np.bool_]) -> NDArray[np.int64]:
+    """(2, rows, cols): row and column of the nearest ``mask`` cell of every cell."""
+    _, idx = ndimage.distance_transform_edt(~mask, return_indices=True)
+    return np.asarray(idx, dtype=np.int64)
+
+
 class GoalPath:
     """Distance field to the goal over the clearance mask of a grid."""
 
@@ -38,22 +44,32 @@ class GoalPath:
         goal_xy: NDArray[np.float64],
         clearance_m: float,
         mask: NDArray[np.bool_] | None = None,
+        mask_nearest: NDArray[np.int64] | None = None,
     ) -> None:
+        """``mask``: :func:`path_mask` of the grid, if already built; ``mask_nearest``: the
+        (2, rows, cols) indices of every cell's nearest mask cell, if already built."""
         self.grid = grid
         self.goal_xy = np.asarray(goal_xy, dtype=float)
         self.mask = path_mask(grid, clearance_m) if mask is None else mask
         gr, gc = grid.cell_of(self.goal_xy)
         goal_cell = (int(gr[0]), int(gc[0]))
-        m = self.mask.copy()
-        m[goal_cell] = True
+        m = self.mask
+        if not m[goal_cell]:
+            m = m.copy()
+            m[goal_cell] = True
+            mask_nearest = None
         self.field = FlowField(m, goal_cell, None)
         # nearest corridor cell of every cell, for points off the corridor
-        _, idx = ndimage.distance_transform_edt(~m, return_indices=True)
+        idx = nearest_mask_cells(m) if mask_nearest is None else mask_nearest
         self._near_r, self._near_c = idx[0], idx[1]
 
     def _cell(self, xy: NDArray[np.float64]) -> tuple[int, int]:
-        r, c = self.grid.cell_of(xy)
-        return int(self._near_r[r[0], c[0]]), int(self._near_c[r[0], c[0]])
+        # Scalar arithmetic: this runs several times per step on one point.
+        g = self.grid
+        rows, cols = g.cells.shape
+        c = min(max(int(float(xy[0]) / g.resolution_m), 0), cols - 1)
+        r = min(max(int(float(xy[1]) / g.resolution_m), 0), rows - 1)
+        return int(self._near_r[r, c]), int(self._near_c[r, c])
 
     def geodesic_m(self, xy: NDArray[np.float64]) -> float:
         """Path distance (m) to the goal; inf where the goal cannot be reached."""
@@ -62,10 +78,15 @@ class GoalPath:
 
     def waypoint(self, xy: NDArray[np.float64], lookahead_m: float = 1.0) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the path from ``xy`` (the goal when that is nearer)."""
-        hops = max(1, round(lookahead_m / self.grid.resolution_m))
+        res = self.grid.resolution_m
+        hops = max(1, round(lookahead_m / res))
         r, c = self._cell(xy)
-        nr, nc = self.field.next_cells(np.array([r]), np.array([c]), hops)
-        p = self.grid.center_of(nr, nc)[0]
-        if math.dist(p, self.goal_xy) < self.grid.resolution_m:
+        cols = self.field.shape[1]
+        nxt = self.field.next_flat
+        flat = r * cols + c
+        for _ in range(hops):
+            flat = int(nxt[flat])
+        p = np.array([(flat % cols + 0.5) * res, (flat // cols + 0.5) * res])
+        if math.dist(p, self.goal_xy) < res:
             return self.goal_xy.copy()
         return p

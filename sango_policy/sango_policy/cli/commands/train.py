@@ -20,7 +20,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--resume", default=None, help="run directory whose checkpoint to continue")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument(
-        "--config", default=None, help="YAML overriding TrainConfig fields (e.g. gamma: 0.99)"
+        "--config",
+        default=None,
+        help="YAML overriding TrainConfig fields (e.g. gamma: 0.99), and RewardConfig fields "
+        "under a 'reward:' key (e.g. reward: {group_exp: 5.0})",
     )
     p.set_defaults(run=run)
 
@@ -40,12 +43,22 @@ def run(args: argparse.Namespace) -> int:
     tag = f"{names[0] if len(names) == 1 else 'mix'}-{'grouping' if grouping else 'nogrouping'}"
     out = Path(args.out or (args.resume or f"runs/{tag}"))
     cfg = None
+    reward = None
     if args.config:
         from sango_sim.params import from_dict, load_yaml
 
+        from ...reward import RewardConfig
         from ...training import TrainConfig
 
-        cfg = from_dict(TrainConfig, load_yaml(args.config), prefix="train.")
+        data = dict(load_yaml(args.config))
+        over = data.pop("reward", None)
+        if over is not None:
+            if not isinstance(over, dict):
+                raise UsageError(
+                    f"{args.config}: 'reward' must be a mapping of RewardConfig fields"
+                )
+            reward = from_dict(RewardConfig, over, prefix="reward.")
+        cfg = from_dict(TrainConfig, data, prefix="train.")
     final = train(
         names,
         grouping,
@@ -55,6 +68,7 @@ def run(args: argparse.Namespace) -> int:
         cfg=cfg,
         resume=Path(args.resume) if args.resume else None,
         progress=not args.no_progress,
+        reward=reward,
     )
     print(f"model: {final}")
     return 0

@@ -1,4 +1,4 @@
-"""DBSCAN on people positions: a fast numpy/scipy path and the scikit-learn reference.
+"""DBSCAN on people positions: a fast path (numba / scipy) and the scikit-learn reference.
 
 Both return ``(labels, core_mask)``: int64 labels with -1 for noise, and a bool mask of core
 samples. The fast path follows scikit-learn's definition exactly (the point itself counts
@@ -12,14 +12,15 @@ import math
 import numbers
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from sango_grouping.config import GroupingError
 
 DENSE_MAX_N = 64
-"""Up to this many points the fast path uses a dense distance matrix, above it a k-d tree
-(memory linear in the number of points and neighbour pairs)."""
+"""Up to this many points the fast path is a compiled dense pass over all pairs, above it a k-d
+tree (memory linear in the number of points and neighbour pairs)."""
 
 Labels = NDArray[np.int64]
 CoreMask = NDArray[np.bool_]
@@ -38,11 +39,10 @@ def dbscan(points: ArrayLike, eps: float, min_samples: int) -> tuple[Labels, Cor
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.int64), np.empty(0, np.bool_)
-    # Neighbour pairs in both directions; self pairs may be included (they change nothing).
     if n <= DENSE_MAX_N:
-        src, dst, n_neighbours = _dense_neighbour_pairs(pts, float(eps))
-    else:
-        src, dst, n_neighbours = _tree_neighbour_pairs(pts, float(eps))
+        return _dense_dbscan(np.ascontiguousarray(pts), float(eps), int(min_samples))
+    # Neighbour pairs in both directions.
+    src, dst, n_neighbours = _tree_neighbour_pairs(pts, float(eps))
     core = n_neighbours >= min_samples
     return _label_clusters(n, src, dst, core), core
 
@@ -86,19 +86,53 @@ def _check_inputs(points: ArrayLike, eps: float, min_samples: int) -> NDArray[np
     return pts
 
 
-def _dense_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:
-    # Squared distances summed dimension by dimension, compared with eps**2: the same arithmetic
-    # as scikit-learn's k-d tree, so points exactly eps apart are neighbours in both.
-    first, *rest = pts.T
-    d2 = np.subtract.outer(first, first)
-    d2 *= d2
-    for col in rest:
-        diff = np.subtract.outer(col, col)
-        diff *= diff
-        d2 += diff
-    src, dst = np.nonzero(d2 <= eps * eps)
-    # The diagonal is in: each point counts itself, as in sklearn.
-    return src, dst, np.bincount(src, minlength=pts.shape[0])
+@njit(cache=True, nogil=True)
+def _dense_dbscan(
+    pts: NDArray[np.float64], eps: float, min_samples: int
+) -> tuple[Labels, CoreMask]:
+    """Small n: all pairwise distances, then clusters grown from core points in index order.
+
+    Squared distances are summed dimension by dimension and compared with eps**2, the same
+    arithmetic as scikit-learn's k-d tree, so points exactly eps apart are neighbours in both.
+    Each point counts itself. Growing a cluster from every not yet labelled core point in index
+    order numbers clusters by their lowest-index core point and gives a border point the
+    first, i.e. lowest-numbered, cluster that reaches it: the contract of `dbscan`.
+    """
+    n, dim = pts.shape
+    eps2 = eps * eps
+    near = np.zeros((n, n), dtype=np.bool_)
+    count = np.zeros(n, dtype=np.int64)
+    for i in range(n):
+        for j in range(n):
+            d2 = 0.0
+            for k in range(dim):
+                diff = pts[i, k] - pts[j, k]
+                d2 += diff * diff
+            if d2 <= eps2:
+                near[i, j] = True
+                count[i] += 1
+    core = count >= min_samples
+    labels = np.full(n, -1, dtype=np.int64)
+    stack = np.empty(n, dtype=np.int64)
+    cluster = 0
+    for i in range(n):
+        if not core[i] or labels[i] >= 0:
+            continue
+        labels[i] = cluster
+        top = 0
+        stack[top] = i
+        top += 1
+        while top:
+            top -= 1
+            p = stack[top]
+            for j in range(n):
+                if near[p, j] and labels[j] < 0:
+                    labels[j] = cluster
+                    if core[j]:
+                        stack[top] = j
+                        top += 1
+        cluster += 1
+    return labels, core
 
 
 def _tree_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:

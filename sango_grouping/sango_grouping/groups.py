@@ -131,10 +131,13 @@ def groups_from_labels(
         return []
     # Rows of each cluster, in ascending person id within a cluster.
     rows = clustered[np.lexsort((ids[clustered], lab[clustered]))]
-    starts = np.flatnonzero(np.diff(lab[rows], prepend=-1))
+    sorted_labels = lab[rows].tolist()
+    # Block boundaries in plain Python: a step has a handful of clusters of a few people.
+    cuts = [k for k in range(1, len(rows)) if sorted_labels[k] != sorted_labels[k - 1]]
     groups = []
-    for block in np.split(rows, starts[1:]):
-        groups.append(_group_of(int(lab[block[0]]), xy[block], ids[block], core[block], t_s))
+    for a, b in zip([0, *cuts], [*cuts, len(rows)]):
+        block = rows[a:b]
+        groups.append(_group_of(sorted_labels[a], xy[block], ids[block], core[block], t_s))
     return groups
 
 

@@ -108,7 +108,9 @@ class GroupTracker:
         visible = self._assign_ids(clusters, list(memory.values()))
         seen_ids = {g.id for g in visible}
         remembered = [
-            replace(g, visible=False) for gid, g in sorted(memory.items()) if gid not in seen_ids
+            replace(g, visible=False) if g.visible else g
+            for gid, g in sorted(memory.items())
+            if gid not in seen_ids
         ]
         visible.sort(key=lambda g: g.id)
         self._memory = {g.id: g for g in visible + remembered}
@@ -165,7 +167,7 @@ class GroupTracker:
                 # Every id ever handed out came from this counter, so it never repeats one.
                 gid = self._next_id
                 self._next_id += 1
-            out.append(replace(c, id=gid))
+            out.append(c if c.id == gid else replace(c, id=gid))
         return out
 
 

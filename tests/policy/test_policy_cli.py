@@ -123,3 +123,25 @@ def test_train_config_yaml_is_validated(tmp_path) -> None:
     r = sango("train", "--scenario", "cog-simple", "--steps", "10", "--config", str(y),
               "--out", str(tmp_path / "run"))  # fmt: skip
     assert r.returncode == 2 and "train.gamma" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_train_config_reward_section(tmp_path) -> None:
+    """A 'reward:' section trains with that reward and records it; bad fields are named."""
+    import json
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("reward:\n  group_expo: 5.0\n")
+    r = sango("train", "--scenario", "cog-simple", "--steps", "10", "--config", str(bad),
+              "--out", str(tmp_path / "bad"))  # fmt: skip
+    assert r.returncode == 2 and "reward.group_expo" in r.stderr and "Traceback" not in r.stderr
+    good = tmp_path / "good.yaml"
+    good.write_text(
+        "reward:\n  group_exp: 5.0\nbc_demo_steps: 0\nn_envs: 1\nn_steps: 32\nbatch_size: 32\n"
+        "n_epochs: 1\nnet_arch: [8]\n"
+    )
+    out = tmp_path / "run"
+    r = sango("train", "--scenario", "cog-simple", "--steps", "32", "--config", str(good),
+              "--out", str(out), "--no-progress")  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((out / "run.json").read_text())
+    assert meta["reward"]["group_exp"] == 5.0 and meta["reward"]["goal"] == 3000.0

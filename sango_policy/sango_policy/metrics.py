@@ -6,9 +6,11 @@ and the outcome rates are percentages of episodes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 PERSONAL_M = 1.2  # personal space (centre distance), SocNavBench/Hall
@@ -41,24 +43,49 @@ METRIC_KEYS = (
 )
 
 
+@njit(cache=True, nogil=True)
 def time_to_collision(
     rel_pos: NDArray[np.float64], rel_vel: NDArray[np.float64], contact_m: float
 ) -> float:
     """Smallest t >= 0 with |rel_pos + rel_vel t| <= contact_m (capped at TTC_CAP_S)."""
-    if len(rel_pos) == 0:
-        return TTC_CAP_S
-    p, v = rel_pos, rel_vel
-    c = (p * p).sum(axis=1) - contact_m**2
-    if (c <= 0).any():
-        return 0.0
-    a = (v * v).sum(axis=1)
-    b = 2 * (p * v).sum(axis=1)
-    disc = b * b - 4 * a * c
-    ok = (a > 1e-12) & (disc >= 0) & (b < 0)
-    if not ok.any():
-        return TTC_CAP_S
-    t = (-b[ok] - np.sqrt(disc[ok])) / (2 * a[ok])
-    return float(min(TTC_CAP_S, max(0.0, t.min())))
+    n = rel_pos.shape[0]
+    c = np.empty(n)
+    for i in range(n):
+        c[i] = rel_pos[i, 0] ** 2 + rel_pos[i, 1] ** 2 - contact_m**2
+        if c[i] <= 0:
+            return 0.0
+    best = TTC_CAP_S
+    for i in range(n):
+        px, py = rel_pos[i, 0], rel_pos[i, 1]
+        vx, vy = rel_vel[i, 0], rel_vel[i, 1]
+        a = vx * vx + vy * vy
+        b = 2 * (px * vx + py * vy)
+        disc = b * b - 4 * a * c[i]
+        if a > 1e-12 and disc >= 0 and b < 0:
+            best = min(best, max(0.0, (-b - math.sqrt(disc)) / (2 * a)))
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _personal_space(
+    d: NDArray[np.float64], prev_inside: NDArray[np.bool_]
+) -> tuple[float, float, int, NDArray[np.bool_], bool, bool]:
+    """(nearest centre distance, intrusion depth sum, new entries, inside mask, anyone in
+    personal space, anyone in intimate space) of one step's centre distances."""
+    n = d.shape[0]
+    inside = d < PERSONAL_M
+    same = prev_inside.shape[0] == n
+    nearest = np.inf
+    depth = 0.0
+    entries = 0
+    intimate = False
+    for i in range(n):
+        nearest = min(nearest, d[i])
+        depth += max(0.0, 1.0 - d[i] / PERSONAL_M)
+        if inside[i] and not (same and prev_inside[i]):
+            entries += 1
+        intimate = intimate or d[i] < INTIMATE_M
+    return nearest, depth, entries, inside, bool(inside.any()), intimate
 
 
 @dataclass
@@ -109,19 +136,18 @@ class EpisodeStats:
         self.coll_static += collision in ("static", "boundary")
         self.stalled += moved_m <= 1e-9
         self.travelled_m += moved_m
-        d = centre_dist
+        d = np.ascontiguousarray(centre_dist, dtype=np.float64)
         if len(d):
-            self.human_dist_sum += float(d.min())
+            nearest, depth, entries, inside, personal, intimate = _personal_space(
+                d, self._in_personal
+            )
+            self.human_dist_sum += nearest
             self.human_dist_n += 1
             self.min_gap_m = min(self.min_gap_m, max(0.0, float(gap.min())))
-            inside = d < PERSONAL_M
-            prev = self._in_personal if len(self._in_personal) == len(d) else np.zeros_like(inside)
-            crossings = int((inside & ~prev).sum())
             self._in_personal = inside
-            depth = float(np.sum(np.maximum(0.0, 1.0 - d / PERSONAL_M)))
-            self.discomfort += depth + crossings
-            self.personal += bool(inside.any())
-            self.intimate += bool((d < INTIMATE_M).any())
+            self.discomfort += depth + entries
+            self.personal += personal
+            self.intimate += intimate
         in_zone = {gid for gid, gd in group_dist.items() if gd < GROUP_ZONE_M}
         for gid in in_zone:
             self.discomfort += GROUP_WEIGHT * (1.0 - group_dist[gid] / GROUP_ZONE_M)
@@ -130,7 +156,12 @@ class EpisodeStats:
         self.group_intrusion += any(gd < GROUP_SPACE_MARGIN_M for gd in group_dist.values())
         self.group_personal += any(gd < PERSONAL_M for gd in group_dist.values())
         self.group_intimate += any(gd < INTIMATE_M for gd in group_dist.values())
-        self.min_ttc_s = min(self.min_ttc_s, time_to_collision(rel_pos, rel_vel, contact_m))
+        ttc = time_to_collision(
+            np.ascontiguousarray(rel_pos, dtype=np.float64),
+            np.ascontiguousarray(rel_vel, dtype=np.float64),
+            float(contact_m),
+        )
+        self.min_ttc_s = min(self.min_ttc_s, ttc)
 
 
 def summarise(episodes: list[EpisodeStats]) -> dict[str, float]:

@@ -115,8 +115,22 @@ def _ppo_fps(make_env: Any, steps: int, n_envs: int) -> float:
     return float(model.num_timesteps - c.n_steps * n_envs) / (time.perf_counter() - t0)
 
 
+def _env_fps(make_env: Any, steps: int) -> float:
+    """Env steps/s with random actions and no learner: the bound PPO on top cannot pass."""
+    env = make_env()
+    env.reset(seed=0)
+    acts = np.random.default_rng(0).integers(0, 9, steps)
+    t0 = time.perf_counter()
+    for a in acts.tolist():
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
 def bench_train(scenario: str, steps: int = 4096) -> dict[str, Any]:
-    """End-to-end PPO env steps/s on the scenario and on the trivial env, in the same run."""
+    """End-to-end PPO env steps/s on the scenario and on the trivial env, in the same run;
+    also the env alone (``env_only_fps``), which bounds the first."""
     from .env import SangoEnv
     from .observation import ObservationConfig, observation_space
     from .training import TrainConfig
@@ -126,9 +140,11 @@ def bench_train(scenario: str, steps: int = 4096) -> dict[str, Any]:
     train_fps = _ppo_fps(lambda: SangoEnv(scenario=scenario), steps, n_envs)
     space = observation_space(ObservationConfig(), True)
     ceiling = _ppo_fps(lambda: _TrivialDictEnv(space), steps, n_envs)
+    env_only = _env_fps(lambda: SangoEnv(scenario=scenario), steps)
     return {
         "scenario": scenario,
         "train_fps": round(train_fps, 1),
         "ceiling_fps": round(ceiling, 1),
         "ratio": round(train_fps / ceiling, 3),
+        "env_only_fps": round(env_only, 1),
     }

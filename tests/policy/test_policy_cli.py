@@ -145,3 +145,30 @@ def test_train_config_reward_section(tmp_path) -> None:
     assert r.returncode == 0, r.stderr
     meta = json.loads((out / "run.json").read_text())
     assert meta["reward"]["group_exp"] == 5.0 and meta["reward"]["goal"] == 3000.0
+
+
+def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
+    import json
+
+    out = tmp_path / "sim.json"
+    r = sango("bench", "sim", "--scenario", "cog-simple", "--steps", "50", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    sim = json.loads(out.read_text())
+    assert {"scenario", "dynamic", "steps_per_s"} <= set(sim) and sim["steps_per_s"] > 0
+    out = tmp_path / "train.json"
+    r = sango("bench", "train", "--scenario", "cog-simple", "--steps", "256", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    tr = json.loads(out.read_text())
+    assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
+    assert tr["ratio"] == round(tr["train_fps"] / tr["ceiling_fps"], 3)
+    assert tr["train_fps"] > 0 and tr["ceiling_fps"] > 0
+
+
+@pytest.mark.parametrize(
+    "args, name",
+    [(("sim", "--steps", "0"), "--steps"), (("train", "--steps", "-3"), "--steps"),
+     (("ros", "--cycles", "0"), "--cycles"), (("ros", "--dynamic", "-1"), "--dynamic")],
+)  # fmt: skip
+def test_bench_rejects_bad_counts(args, name) -> None:
+    r = sango("bench", *args)
+    assert r.returncode == 2 and name in r.stderr and "Traceback" not in r.stderr

@@ -9,9 +9,9 @@ from collections.abc import Callable, Sequence
 
 from sango_sim.errors import SimError
 
+from .errors import UsageError
 
-class UsageError(Exception):
-    """Bad command-line usage detected after parsing (a file or value the parser accepted)."""
+__all__ = ["UsageError", "main"]
 
 
 class _Parser(argparse.ArgumentParser):

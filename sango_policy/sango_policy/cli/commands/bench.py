@@ -41,9 +41,18 @@ def _emit(result: dict[str, Any], path: str | None) -> int:
     return 0
 
 
+def _at_least_one(**values: int) -> None:
+    from ..errors import UsageError
+
+    for name, v in values.items():
+        if v < 1:
+            raise UsageError(f"--{name} must be >= 1, got {v}")
+
+
 def run_sim(args: argparse.Namespace) -> int:
     from ...benchmarks import bench_sim, bench_sim_scaling
 
+    _at_least_one(steps=args.steps)
     result = bench_sim(args.scenario, args.steps)
     if args.scaling:
         result["scaling"] = bench_sim_scaling()
@@ -59,10 +68,16 @@ def run_grouping(args: argparse.Namespace) -> int:
 def run_train(args: argparse.Namespace) -> int:
     from ...benchmarks import bench_train
 
+    _at_least_one(steps=args.steps)
     return _emit(bench_train(args.scenario, args.steps), args.json)
 
 
 def run_ros(args: argparse.Namespace) -> int:
     from ...ros_bench import run_ros_bench
 
+    _at_least_one(cycles=args.cycles)
+    if args.dynamic < 0:
+        from ..errors import UsageError
+
+        raise UsageError(f"--dynamic must be >= 0, got {args.dynamic}")
     return _emit(run_ros_bench(args.dynamic, args.cycles, args.executor), args.json)

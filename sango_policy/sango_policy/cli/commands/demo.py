@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 def _policy_params(args: argparse.Namespace, grouping: bool) -> tuple[dict[str, Any], str]:
     from ...models import shipped_model_path
-    from ..main import UsageError
+    from ..errors import UsageError
 
     base: dict[str, Any] = {"scenario": args.scenario, "grouping": grouping}
     if args.policy == "greedy":
@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     from sango_sim.scenarios import get_scenario
 
     from ...ros_graph import RosGraph, RosGraphError, grouping_node, policy_node, sim_node
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")

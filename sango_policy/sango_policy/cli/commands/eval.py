@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def _check_out(path: str | None, flag: str) -> None:
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if path and not Path(path).resolve().parent.is_dir():
         raise UsageError(f"{flag} {path}: directory does not exist")
@@ -35,7 +35,7 @@ def _check_out(path: str | None, flag: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ...evaluation import evaluate, write_json
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")

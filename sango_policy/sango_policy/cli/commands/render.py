@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ...episode import make_agent, run_episode
     from ...world import SangoWorld, WorldConfig
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if not args.out.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--out {args.out}: must end in .gif or .mp4")

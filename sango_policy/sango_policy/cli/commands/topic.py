@@ -67,7 +67,7 @@ def _node(args: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from ..main import UsageError
+    from ..errors import UsageError
 
     domain = (
         args.domain_id
@@ -126,7 +126,7 @@ def run_list(args: argparse.Namespace) -> int:
 
 def message_class(type_name: str) -> Any:
     """``pkg/msg/Type`` (or ``pkg/Type``) -> the generated Python class."""
-    from ..main import UsageError
+    from ..errors import UsageError
 
     parts = type_name.split("/")
     if len(parts) == 2:
@@ -143,7 +143,7 @@ def _resolve(node: Any, ex: Any, args: argparse.Namespace) -> tuple[str, Any, An
     """(full topic name, message class, QoS profile compatible with its publishers)."""
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-    from ..main import UsageError
+    from ..errors import UsageError
 
     full = node.resolve_topic_name(args.topic)
     wait = args.wait_s if args.wait_s is not None else PUBLISHER_WAIT_S
@@ -214,7 +214,7 @@ def _scalar(v: Any, max_items: int | None) -> str:
 
 
 def run_echo(args: argparse.Namespace) -> int:
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if args.count is not None and args.count < 1:
         raise UsageError(f"--count must be >= 1, got {args.count}")
@@ -238,7 +238,7 @@ def run_echo(args: argparse.Namespace) -> int:
 
 
 def run_hz(args: argparse.Namespace) -> int:
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if args.window < 2:
         raise UsageError(f"--window must be >= 2, got {args.window}")

@@ -32,7 +32,7 @@ def run(args: argparse.Namespace) -> int:
     from sango_sim.scenarios import get_scenario
 
     from ...training import train
-    from ..main import UsageError
+    from ..errors import UsageError
 
     names = tuple(s for s in args.scenario.split(",") if s)
     for n in names:

@@ -22,7 +22,7 @@ def world_config(args: argparse.Namespace) -> tuple[str, SimConfig]:
     from sango_sim.params import load_yaml, override
     from sango_sim.scenarios import blueprint_config, scenario_config
 
-    from ..main import UsageError
+    from ..errors import UsageError
 
     if args.scenario:
         if args.dynamic is not None or args.grid_scale is not None:

@@ -197,6 +197,9 @@ def build_observation(
     out["waypoint"] = wp / max(wn, cfg.waypoint_lookahead_m) if wn > 0 else np.zeros(2)
     pxy = np.asarray(inp.people_xy, dtype=float).reshape(-1, 2)
     pv = np.asarray(inp.people_vel, dtype=float).reshape(-1, 2)
+    for name in ("scan", "static_scan"):
+        if np.size(getattr(inp, name)) == 0:
+            raise ValueError(f"observation input: {name} is empty (a scan needs >= 1 beam)")
     out["scan"], out["static"], out["people"] = _sensor_features(
         np.ascontiguousarray(inp.scan, dtype=float),
         np.ascontiguousarray(inp.static_scan, dtype=float),

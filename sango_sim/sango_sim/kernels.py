@@ -261,6 +261,8 @@ def move_people(
         for cand in range(3):
             cx = x1 if cand != 2 else x0
             cy = y1 if cand != 1 else y0
+            if not (math.isfinite(cx) and math.isfinite(cy)):
+                break  # a non-finite move is refused: the person stays
             d, ux, uy = _point_obstacle(cx, cy, nearest, res, rows, cols)
             if d >= radius:
                 new[i, 0] = cx
@@ -366,6 +368,9 @@ def flow_field(
     dist = np.full(n, np.inf)
     done = np.zeros(n, dtype=np.bool_)
     dist[dest] = 0.0
+    nxt = np.arange(n)
+    if not free[dest // cols, dest % cols]:
+        return dist, nxt  # a blocked destination is reachable from nowhere
     # Binary heap of (key, node) in two arrays, lazy deletion: at most one entry per improved
     # edge, so 8 per cell bounds it.
     hkey = np.empty(8 * n + 1)
@@ -394,7 +399,6 @@ def flow_field(
                 dist[v] = nd
                 _sift_up(hkey, hnode, size, nd, v)
                 size += 1
-    nxt = np.arange(n)
     for u in range(n):
         if u == dest or not free[u // cols, u % cols]:
             continue

@@ -127,3 +127,22 @@ def test_lidar_skipping_matches_testing_every_sample() -> None:
         step = lidar.radii[1] - lidar.radii[0]
         ref = np.where(hit.any(1), lidar.radii[hit.argmax(1)] - step / 2, 8.0)
         np.testing.assert_array_equal(lidar.grid_ranges(origin), np.minimum(ref, 8.0))
+
+
+def test_edge_cases_of_the_kernels() -> None:
+    """Non-finite moves are refused, an obstacle-free grid has no phantom obstacle, a blocked
+    destination is reachable from nowhere."""
+    empty = GridMap(np.zeros((20, 20), dtype=np.int8), 0.1)
+    d, u = empty.obstacle_distance(np.array([[0.05, 0.05]]))
+    assert np.isinf(d[0]) and np.all(u == 0)
+    wd, wu = np.full(2, np.inf), np.zeros((2, 2))
+    pos = np.array([[0.15, 0.15], [1.0, 1.0]])
+    vel = np.array([[1.0, 1.0], [np.nan, 0.0]])
+    new, v = kernels.move_people(pos, vel, 0.1, 0.25, empty._nearest, 0.1, 20, 20, wd, wu)
+    np.testing.assert_allclose(new[0], [0.25, 0.25])  # moves freely (no obstacle at origin)
+    np.testing.assert_array_equal(new[1], pos[1])  # NaN velocity: stays put
+    assert np.all(np.isfinite(v[1]))
+    free = np.ones((3, 3), dtype=bool)
+    free[1, 1] = False
+    field = FlowField(free, (1, 1), None)
+    assert field.reachable.sum() == 1  # only the destination itself

@@ -48,6 +48,8 @@ class GridMap:
         nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
         res = self.resolution_m
         cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r, c, 9, 2)
+        if not occ.any():
+            cand = np.full(cand.shape, np.inf)  # no obstacle anywhere: every distance is inf
         object.__setattr__(
             self,
             "_nearest",

@@ -40,6 +40,8 @@ METRIC_KEYS = (
     "intimate_space_time_s",
     "group_personal_space_time_s",
     "group_intimate_space_time_s",
+    "discomfort_people",
+    "discomfort_groups",
 )
 
 
@@ -100,6 +102,7 @@ class EpisodeStats:
     coll_static: int = 0
     group_intrusion: int = 0
     discomfort: float = 0.0
+    discomfort_people: float = 0.0  # the personal-zone part of discomfort
     min_ttc_s: float = TTC_CAP_S
     stalled: int = 0
     human_dist_sum: float = 0.0
@@ -146,6 +149,7 @@ class EpisodeStats:
             self.min_gap_m = min(self.min_gap_m, max(0.0, float(gap.min())))
             self._in_personal = inside
             self.discomfort += depth + entries
+            self.discomfort_people += depth + entries
             self.personal += personal
             self.intimate += intimate
         in_zone = {gid for gid, gd in group_dist.items() if gd < GROUP_ZONE_M}
@@ -204,4 +208,6 @@ def summarise(episodes: list[EpisodeStats]) -> dict[str, float]:
         "intimate_space_time_s": mean([e.intimate * e.dt_s for e in episodes]),
         "group_personal_space_time_s": mean([e.group_personal * e.dt_s for e in episodes]),
         "group_intimate_space_time_s": mean([e.group_intimate * e.dt_s for e in episodes]),
+        "discomfort_people": mean([e.discomfort_people for e in episodes]),
+        "discomfort_groups": mean([e.discomfort - e.discomfort_people for e in episodes]),
     }

@@ -14,6 +14,8 @@ COLUMNS = (
     ("group_intrusion_pct", "group intr. % steps"),
     ("timeout_pct", "timeout %"),
     ("discomfort", "discomfort"),
+    ("discomfort_people", "disc. people"),
+    ("discomfort_groups", "disc. groups"),
     ("min_time_to_collision_s", "min TTC s"),
     ("stalled_time_s", "stalled s"),
     ("human_distance_m", "human dist. m"),
@@ -41,6 +43,7 @@ def results_table(paths: list[Path]) -> str:
         if agent.endswith(".zip"):
             agent = "SANGO (PPO, grouping)" if r["grouping"] else "PPO without grouping"
         m = r["metrics"]
-        vals = " | ".join(f"{m[k]:.2f}" for k, _ in COLUMNS)
+        # Files written before a metric existed show n/a in its column.
+        vals = " | ".join(f"{m[k]:.2f}" if k in m else "n/a" for k, _ in COLUMNS)
         rows.append(f"| {r['scenario']} | {agent} | {r['episodes']} | {vals} |")
     return "\n".join(rows)

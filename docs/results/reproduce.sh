@@ -14,4 +14,10 @@ done
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --json "$OUT/cog-complex-sango.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --no-grouping --json "$OUT/cog-complex-nogrouping.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --policy astar --json "$OUT/cog-complex-astar.json" > /dev/null
+A="$OUT/ablation"
+for env in env-1 env-2 env-3; do
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy "$A/g99-gexp5-grouping.zip" --json "$A/$env-g99-gexp5-grouping.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --policy "$A/g99-nogrouping.zip" --json "$A/$env-g99-nogrouping.json" > /dev/null
+done
+.venv/bin/sango report "$A"/env-*.json
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

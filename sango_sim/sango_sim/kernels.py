@@ -360,9 +360,9 @@ def flow_field(
     free: np.ndarray, cost: np.ndarray, dest: int, offs: np.ndarray, steps: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Backward Dijkstra from ``dest`` on the 8-connected free grid without corner cutting
-    (edge weight = step length x mean cell cost), and each cell's optimal next cell: the
-    neighbour minimising dist + weight, first in ``offs`` order on ties. Unreachable cells
-    keep dist inf and point to themselves."""
+    (edge weight = step length x mean cell cost; costs must be > 0), and each cell's optimal
+    next cell: the neighbour minimising dist + weight, first in ``offs`` order on ties.
+    Unreachable cells keep dist inf and point to themselves."""
     rows, cols = free.shape
     n = rows * cols
     dist = np.full(n, np.inf)
@@ -389,31 +389,25 @@ def flow_field(
         done[u] = True
         ur = u // cols
         uc = u % cols
-        for k in range(nk):
-            w = _edge(free, cost, ur, uc, offs[k, 0], offs[k, 1], steps[k])
-            if w < 0:
-                continue
-            v = (ur + offs[k, 0]) * cols + uc + offs[k, 1]
-            nd = d + w
-            if nd < dist[v]:
-                dist[v] = nd
-                _sift_up(hkey, hnode, size, nd, v)
-                size += 1
-    for u in range(n):
-        if u == dest or not free[u // cols, u % cols]:
-            continue
-        ur = u // cols
-        uc = u % cols
+        # Relax the unsettled neighbours; the next cell is the settled neighbour minimising
+        # dist + weight (every neighbour that can achieve dist[u] is settled by now, since
+        # weights are positive), first in offs order on ties.
         best = np.inf
         for k in range(nk):
             w = _edge(free, cost, ur, uc, offs[k, 0], offs[k, 1], steps[k])
             if w < 0:
                 continue
             v = (ur + offs[k, 0]) * cols + uc + offs[k, 1]
-            cand = dist[v] + w
-            if cand < best:
-                best = cand
-                nxt[u] = v
+            if done[v]:
+                if u != dest and dist[v] + w < best:
+                    best = dist[v] + w
+                    nxt[u] = v
+                continue
+            nd = d + w
+            if nd < dist[v]:
+                dist[v] = nd
+                _sift_up(hkey, hnode, size, nd, v)
+                size += 1
     return dist, nxt
 
 

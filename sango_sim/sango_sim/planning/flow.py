@@ -33,6 +33,8 @@ class FlowField:
         rows, cols = free.shape
         free = np.ascontiguousarray(free, dtype=bool)
         c = np.ones(free.shape) if cost is None else np.ascontiguousarray(cost, dtype=float)
+        if c.shape != free.shape or not (np.isfinite(c[free]).all() and (c[free] > 0).all()):
+            raise ValueError("FlowField: cost must have the grid's shape, finite and > 0")
         self.dest = dest
         self.shape = (rows, cols)
         dist, nxt = kernels.flow_field(free, c, dest[0] * cols + dest[1], _OFFS, _STEP)

@@ -20,4 +20,10 @@ for env in env-1 env-2 env-3; do
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --policy "$A/g99-nogrouping.zip" --json "$A/$env-g99-nogrouping.json" > /dev/null
 done
 .venv/bin/sango report "$A"/env-*.json
+R="$OUT/react"  # the same shipped models, people who see and avoid the robot
+for env in env-1 env-2 env-3; do
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --config "$R/people-react.yaml" --json "$R/$env-sango.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --config "$R/people-react.yaml" --json "$R/$env-nogrouping.json" > /dev/null
+done
+.venv/bin/sango report "$R"/env-*.json
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

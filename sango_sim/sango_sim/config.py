@@ -116,6 +116,11 @@ class PeopleConfig:
     substep_s: float = param(
         0.25, "people integrate with steps no longer than this", low=0.0, low_open=True, high=1.0
     )
+    react_to_robot: bool = param(
+        False,
+        "SFM and ORCA people avoid the robot as they avoid each other (off: the robot is "
+        "invisible to people, CrowdNav's default)",
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self, "people.")

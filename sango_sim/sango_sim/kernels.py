@@ -186,13 +186,17 @@ def sfm_velocities(
     b_wall: float,
     h: float,
     out: np.ndarray,
+    robot_x: float,
+    robot_y: float,
+    robot_radius: float,
 ) -> None:
     """Social-force velocities of the SFM people, written into ``out``.
 
     Goal relaxation is integrated semi-implicitly (stable for substeps as long as tau);
     person repulsion sums over every person within the cutoff, found through a cell list, so
     the cost grows with the people near each one rather than with everyone; wall repulsion
-    uses the nearest-obstacle distance. Speed is capped at 1.3x the person's own speed.
+    uses the nearest-obstacle distance; a robot (``robot_radius`` >= 0) repels like a person
+    of its radius. Speed is capped at 1.3x the person's own speed.
     """
     n = pos.shape[0]
     cutoff = 2 * radius + 4 * b_people + 0.5
@@ -221,6 +225,14 @@ def sfm_velocities(
                     mag = a_people * math.exp((2 * radius - d) / b_people) / d
                     ax += mag * dx
                     ay += mag * dy
+        if robot_radius >= 0:
+            dx = pos[i, 0] - robot_x
+            dy = pos[i, 1] - robot_y
+            d = max(math.hypot(dx, dy), 1e-6)
+            if d < radius + robot_radius + 4 * b_people + 0.5:
+                mag = a_people * math.exp((radius + robot_radius - d) / b_people) / d
+                ax += mag * dx
+                ay += mag * dy
         if math.isfinite(wall_dist[i]):
             mw = a_wall * math.exp((radius - wall_dist[i]) / b_wall)
             ax += mw * wall_unit[i, 0]

@@ -110,6 +110,7 @@ class Simulator:
             keep_clear=[self.agent_xy, self.goal_xy],
             keep_clear_m=max(1.0, cfg.agent.radius_m + cfg.people.radius_m + 0.5),
             plan=w.plan,
+            robot_radius_m=cfg.agent.radius_m,
         )
         self.t = 0
         self.trail = [self.agent_xy.copy()]
@@ -159,6 +160,7 @@ class Simulator:
         delta = move_delta(action)
         prev_d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
         prev_geo = self.geodesic_to_goal(self.agent_xy)
+        start = self.agent_xy
         blocked = "none"
         if action != STAY:
             res = self.grid.resolution_m
@@ -170,7 +172,7 @@ class Simulator:
                     break
             if blocked == "none":
                 self.agent_xy = self.agent_xy + delta * (cfg.agent.step_cells * res)
-        self.crowd.step(cfg.dt_s)
+        self.crowd.step(cfg.dt_s, self.agent_xy, (self.agent_xy - start) / cfg.dt_s)
         self.t += 1
         self.trail.append(self.agent_xy.copy())
         info = self._info(int(action), blocked, prev_d, prev_geo)

@@ -40,7 +40,7 @@ def test_obstacle_distance_matches_brute_force_over_every_square() -> None:
     assert np.all(u[inside] == 0)
 
 
-def _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, r, tau, a, b, aw, bw, h):
+def _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, r, tau, a, b, aw, bw, h, robot):
     cutoff = 2 * r + 4 * b + 0.5
     diff = pos[:, None, :] - pos[None, :, :]
     d = np.hypot(diff[..., 0], diff[..., 1])
@@ -49,6 +49,11 @@ def _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, r, tau, a, b, aw, bw, h):
     dd = np.maximum(d, 1e-6)
     f = np.where(near, a * np.exp((2 * r - dd) / b) / dd, 0.0)[..., None] * diff
     acc = f.sum(axis=1) + (aw * np.exp((r - wd) / bw))[:, None] * wu
+    if robot[2] >= 0:  # the robot repels like a person of its radius
+        rd = pos - np.array(robot[:2])
+        dr = np.maximum(np.hypot(rd[:, 0], rd[:, 1]), 1e-6)
+        mag = np.where(dr < r + robot[2] + 4 * b + 0.5, a * np.exp((r + robot[2] - dr) / b), 0)
+        acc += (mag / dr)[:, None] * rd
     g = h / tau
     v = (vel + acc * h + v_des * g) / (1 + g)
     sp = np.hypot(v[:, 0], v[:, 1])
@@ -56,8 +61,8 @@ def _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, r, tau, a, b, aw, bw, h):
     return np.where(is_sfm[:, None], v, v_des)
 
 
-@pytest.mark.parametrize("n", [2, 30, 400])
-def test_sfm_cell_list_matches_dense_pairs(n: int) -> None:
+@pytest.mark.parametrize("n, robot", [(2, False), (30, False), (400, False), (30, True)])
+def test_sfm_cell_list_matches_dense_pairs(n: int, robot: bool) -> None:
     rng = np.random.default_rng(n)
     side = math.sqrt(n) * 1.2
     pos = rng.uniform(0, side, (n, 2))
@@ -70,8 +75,9 @@ def test_sfm_cell_list_matches_dense_pairs(n: int) -> None:
     wu = np.stack([np.cos(ang), np.sin(ang)], 1)
     args = (0.3, 0.5, 2.0, 0.3, 3.0, 0.2, 0.25)
     out = v_des.copy()
-    kernels.sfm_velocities(pos, vel, v_des, speed, is_sfm, wd, wu, *args, out)
-    ref = _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, *args)
+    rob = (side / 2, side / 2, 0.3) if robot else (0.0, 0.0, -1.0)
+    kernels.sfm_velocities(pos, vel, v_des, speed, is_sfm, wd, wu, *args, out, *rob)
+    ref = _sfm_dense(pos, vel, v_des, speed, is_sfm, wd, wu, *args, rob)
     np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-12)
 
 

@@ -191,3 +191,29 @@ def test_every_scenario_builds() -> None:
     for name, sc in SCENARIOS.items():
         sim = Simulator(sc.config, seed=0)
         assert sim.crowd.n == sc.config.people.n_dynamic, name
+
+
+@pytest.mark.parametrize("model", ["sfm", "orca"])
+def test_people_who_react_to_the_robot_keep_away_from_it(model) -> None:
+    """With react_to_robot, SFM and ORCA people touch a standing robot less often."""
+    cfg = get_scenario("env-1").config
+    weights = {"weight_astar": 0.0, "weight_sfm": float(model == "sfm"),
+               "weight_orca": float(model == "orca")}  # fmt: skip
+    contacts = {}
+    for react in (False, True):
+        people = replace(
+            cfg.people,
+            n_dynamic=40,
+            walking_group_fraction=0.0,
+            standing_group_fraction=0.0,
+            react_to_robot=react,
+            **weights,
+        )
+        total = 0
+        for seed in range(3):
+            sim = Simulator(replace(cfg, people=people, tau=10_000), seed=seed)
+            for _ in range(150):
+                total += sim.step(STAY).collision == "dynamic"
+        contacts[react] = total
+    assert contacts[False] > 10  # the invisible robot is walked into
+    assert contacts[True] <= contacts[False] / 3

@@ -39,9 +39,11 @@ class Crowd:
         keep_clear: list[NDArray[np.float64]] | None = None,
         keep_clear_m: float = 1.0,
         plan: PlanGrid | None = None,
+        robot_radius_m: float = 0.3,
     ) -> None:
         """``plan``: the planning grid of ``grid`` for these people, if already built (see
-        :meth:`plan_grid`)."""
+        :meth:`plan_grid`); ``robot_radius_m``: the robot's size, for people who react to it
+        (``cfg.react_to_robot``)."""
         self.cfg = cfg
         self.grid = grid
         self.rng = rng
@@ -60,6 +62,8 @@ class Crowd:
         self.groups: list[NDArray[np.int64]] = []
         self.arrivals = 0
         self._wall: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self.robot_radius_m = float(robot_radius_m)
+        self._robot: tuple[tuple[float, float], tuple[float, float]] | None = None
         if n == 0:
             self._orca = None
             return
@@ -85,7 +89,15 @@ class Crowd:
         orca_idx = np.nonzero((self.model == ORCA) & ~self.standing)[0]
         self._orca_idx = orca_idx
         self._orca = (
-            OrcaCrowd(self.pos, self.speed * 1.3, orca_idx, self.radius_m, cfg, cfg.substep_s)
+            OrcaCrowd(
+                self.pos,
+                self.speed * 1.3,
+                orca_idx,
+                self.radius_m,
+                cfg,
+                cfg.substep_s,
+                self.robot_radius_m if cfg.react_to_robot else None,
+            )
             if len(orca_idx)
             else None
         )
@@ -214,10 +226,23 @@ class Crowd:
             self.arrivals += 1
             done.update(idx.tolist())
 
-    def step(self, dt_s: float) -> None:
-        """Advance every person by ``dt_s`` in substeps of at most ``cfg.substep_s``."""
+    def step(
+        self,
+        dt_s: float,
+        robot_xy: NDArray[np.float64] | None = None,
+        robot_vel: NDArray[np.float64] | None = None,
+    ) -> None:
+        """Advance every person by ``dt_s`` in substeps of at most ``cfg.substep_s``.
+
+        With ``cfg.react_to_robot``, SFM and ORCA people avoid a robot at ``robot_xy`` moving
+        at ``robot_vel`` (held for the whole step); noisy-A* people ignore it, as they ignore
+        each other."""
         if self.n == 0:
             return
+        self._robot = None
+        if self.cfg.react_to_robot and robot_xy is not None:
+            v = (0.0, 0.0) if robot_vel is None else (float(robot_vel[0]), float(robot_vel[1]))
+            self._robot = ((float(robot_xy[0]), float(robot_xy[1])), v)
         n_sub = max(1, math.ceil(dt_s / self.cfg.substep_s - 1e-9))
         h = dt_s / n_sub
         for _ in range(n_sub):
@@ -271,10 +296,12 @@ class Crowd:
                 cfg.sfm_b_wall_m,
                 h,
                 new_vel,
+                *(self._robot[0] if self._robot else (0.0, 0.0)),
+                self.robot_radius_m if self._robot else -1.0,
             )
         if self._orca is not None:
             new_vel[self._orca_idx] = self._orca.velocities(
-                self.pos, self.vel, v_des, self._orca_idx
+                self.pos, self.vel, v_des, self._orca_idx, self._robot
             )
         new_vel[self.standing] = 0.0
         self.pos, self.vel = kernels.move_people(

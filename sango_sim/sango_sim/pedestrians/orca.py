@@ -25,7 +25,9 @@ class OrcaCrowd:
         radius_m: float,
         cfg: PeopleConfig,
         dt_s: float,
+        robot_radius_m: float | None = None,
     ) -> None:
+        """``robot_radius_m``: also put the robot in, as an agent ORCA people avoid."""
         self.sim = pyrvo.RVOSimulator()
         self.sim.set_time_step(float(dt_s))
         self.sim.set_agent_defaults(
@@ -44,6 +46,11 @@ class OrcaCrowd:
         passive[orca_idx] = False
         for i in np.nonzero(passive)[0].tolist():
             self.sim.set_agent_max_neighbors(i, 0)
+        self.robot_id: int | None = None
+        if robot_radius_m is not None:
+            self.robot_id = self.sim.add_agent((0.0, 0.0))
+            self.sim.set_agent_max_neighbors(self.robot_id, 0)
+            self.sim.set_agent_radius(self.robot_id, float(robot_radius_m) + 0.02)
 
     def velocities(
         self,
@@ -51,13 +58,18 @@ class OrcaCrowd:
         vel: NDArray[np.float64],
         v_pref: NDArray[np.float64],
         orca_idx: NDArray[np.int64],
+        robot: tuple[tuple[float, float], tuple[float, float]] | None = None,
     ) -> NDArray[np.float64]:
-        """New velocities of the people in ``orca_idx`` after one ORCA step."""
+        """New velocities of the people in ``orca_idx`` after one ORCA step; ``robot``:
+        (position, velocity) of the robot when it is in the simulation."""
         sim = self.sim
         set_pos, set_vel = sim.set_agent_position, sim.set_agent_velocity
         for i, p, v in zip(range(len(pos)), pos.tolist(), vel.tolist()):
             set_pos(i, p)
             set_vel(i, v)
+        if self.robot_id is not None and robot is not None:
+            set_pos(self.robot_id, robot[0])
+            set_vel(self.robot_id, robot[1])
         set_pref = sim.set_agent_pref_velocity
         for i, v in zip(orca_idx.tolist(), v_pref[orca_idx].tolist()):
             set_pref(i, v)

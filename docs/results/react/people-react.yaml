@@ -1,0 +1,2 @@
+people:
+  react_to_robot: true

@@ -23,3 +23,9 @@ printf 'gamma: 0.99\n' > runs/g99.yaml
 mkdir -p docs/results/ablation
 cp runs/g99gexp5-grouping/model.zip docs/results/ablation/g99-gexp5-grouping.zip
 cp runs/g99-300-nogrouping/model.zip docs/results/ablation/g99-nogrouping.zip
+# People who see and avoid the robot, in training too (docs/RESULTS.md, "People who see the robot").
+printf 'sim:\n  people:\n    react_to_robot: true\n' > runs/react.yaml
+.venv/bin/sango train --scenario "$MIX" --steps "$STEPS" --seed 0 --config runs/react.yaml --out runs/react-grouping
+.venv/bin/sango train --scenario "$MIX" --no-grouping --steps "$STEPS" --seed 0 --config runs/react.yaml --out runs/react-nogrouping
+cp runs/react-grouping/model.zip docs/results/react/react-trained-grouping.zip
+cp runs/react-nogrouping/model.zip docs/results/react/react-trained-nogrouping.zip

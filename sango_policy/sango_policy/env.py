@@ -9,11 +9,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sango_sim.actions import N_ACTIONS
+from sango_sim.config import SimConfig
+from sango_sim.params import override
 from sango_sim.scenarios import get_scenario
 
 from .observation import ObservationConfig, observation_space
 from .reward import RewardConfig
 from .world import SangoWorld, WorldConfig
+
+
+def scenario_config_with(name: str, overrides: dict[str, Any] | None) -> SimConfig:
+    """A scenario's SimConfig with nested overrides applied (errors name the parameter)."""
+    cfg = get_scenario(name).config
+    return override(cfg, overrides) if overrides else cfg
 
 
 class SangoEnv(gym.Env[dict[str, Any], np.int64]):
@@ -53,7 +61,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         scenarios: tuple[str, ...] | None = None,
         reward: RewardConfig | None = None,
         observation: ObservationConfig | None = None,
+        sim_overrides: dict[str, Any] | None = None,
     ) -> None:
+        """``sim_overrides``: nested SimConfig values applied to every scenario's config
+        (for example ``{"people": {"react_to_robot": True}}``)."""
         names = tuple(scenarios) if scenarios else (scenario,)
         self.scenario_names = names
         self.grouping = grouping
@@ -62,7 +73,9 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
             reward=reward or RewardConfig(),
             observation=observation or ObservationConfig(),
         )
-        self.worlds = [SangoWorld(get_scenario(n).config, wcfg, seed=0) for n in names]
+        self.worlds = [
+            SangoWorld(scenario_config_with(n, sim_overrides), wcfg, seed=0) for n in names
+        ]
         self.world = self.worlds[0]
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)

@@ -14,19 +14,23 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from sango_sim.scenarios import get_scenario
-
 from .agents.baselines import WaypointAgent
 from .world import SangoWorld, WorldConfig
 
 
 def collect_demos(
-    scenarios: tuple[str, ...], grouping: bool, n_steps: int, seed: int
+    scenarios: tuple[str, ...],
+    grouping: bool,
+    n_steps: int,
+    seed: int,
+    sim_overrides: dict[str, Any] | None = None,
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
     """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios."""
+    from .env import scenario_config_with
+
     rng = np.random.default_rng(seed)
     worlds = [
-        SangoWorld(get_scenario(s).config, WorldConfig(grouping=grouping), seed=seed)
+        SangoWorld(scenario_config_with(s, sim_overrides), WorldConfig(grouping=grouping), seed)
         for s in scenarios
     ]
     agent = WaypointAgent()

@@ -102,6 +102,7 @@ def make_vec_env(
     n_envs: int,
     seed: int,
     reward: RewardConfig | None = None,
+    sim_overrides: dict[str, Any] | None = None,
 ) -> Any:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -111,7 +112,11 @@ def make_vec_env(
     def factory(rank: int) -> Any:
         def _make() -> Any:
             env = SangoEnv(
-                scenario=scenarios[0], scenarios=scenarios, grouping=grouping, reward=reward
+                scenario=scenarios[0],
+                scenarios=scenarios,
+                grouping=grouping,
+                reward=reward,
+                sim_overrides=sim_overrides,
             )
             env.reset(seed=seed + rank)
             return Monitor(env)
@@ -131,11 +136,13 @@ def train(
     resume: Path | None = None,
     progress: bool = True,
     reward: RewardConfig | None = None,
+    sim_overrides: dict[str, Any] | None = None,
 ) -> Path:
     """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
 
-    ``reward``: the training reward (default: the paper's); a resumed run without one keeps
-    the reward its run.json recorded."""
+    ``reward``: the training reward (default: the paper's); ``sim_overrides``: nested SimConfig
+    values applied to every training scenario (and the demonstrations). A resumed run without
+    them keeps what its run.json recorded."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -144,11 +151,13 @@ def train(
     torch.set_num_threads(1)
     cfg = cfg or TrainConfig()
     out.mkdir(parents=True, exist_ok=True)
-    if reward is None and resume is not None and (resume / "run.json").is_file():
-        recorded = json.loads((resume / "run.json").read_text()).get("reward")
-        if recorded:
-            reward = from_dict(RewardConfig, recorded, prefix="reward.")
-    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed, reward)
+    if resume is not None and (resume / "run.json").is_file():
+        recorded_run = json.loads((resume / "run.json").read_text())
+        if reward is None and recorded_run.get("reward"):
+            reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
+        if sim_overrides is None:
+            sim_overrides = recorded_run.get("sim") or None
+    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed, reward, sim_overrides)
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     ckpt = out / "checkpoint.zip"
@@ -183,7 +192,9 @@ def train(
     if start_from is None and cfg.bc_demo_steps > 0:
         from .pretrain import behaviour_clone, collect_demos
 
-        demo_obs, demo_act = collect_demos(scenarios, grouping, cfg.bc_demo_steps, seed)
+        demo_obs, demo_act = collect_demos(
+            scenarios, grouping, cfg.bc_demo_steps, seed, sim_overrides
+        )
         acc = behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)
         (out / "bc.json").write_text(
             json.dumps({"demo_steps": len(demo_act), "epochs": cfg.bc_epochs, "accuracy": acc})
@@ -196,6 +207,7 @@ def train(
         "steps": steps,
         "train": asdict(cfg),
         "reward": asdict(reward or RewardConfig()),
+        "sim": sim_overrides or {},
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 

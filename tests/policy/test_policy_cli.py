@@ -126,7 +126,8 @@ def test_train_config_yaml_is_validated(tmp_path) -> None:
 
 
 def test_train_config_reward_section(tmp_path) -> None:
-    """A 'reward:' section trains with that reward and records it; bad fields are named."""
+    """'reward:' and 'sim:' sections train with that reward and world, recorded in run.json;
+    bad fields are named."""
     import json
 
     bad = tmp_path / "bad.yaml"
@@ -136,8 +137,8 @@ def test_train_config_reward_section(tmp_path) -> None:
     assert r.returncode == 2 and "reward.group_expo" in r.stderr and "Traceback" not in r.stderr
     good = tmp_path / "good.yaml"
     good.write_text(
-        "reward:\n  group_exp: 5.0\nbc_demo_steps: 0\nn_envs: 1\nn_steps: 32\nbatch_size: 32\n"
-        "n_epochs: 1\nnet_arch: [8]\n"
+        "reward:\n  group_exp: 5.0\nsim:\n  people:\n    react_to_robot: true\n"
+        "bc_demo_steps: 0\nn_envs: 1\nn_steps: 32\nbatch_size: 32\nn_epochs: 1\nnet_arch: [8]\n"
     )
     out = tmp_path / "run"
     r = sango("train", "--scenario", "cog-simple", "--steps", "32", "--config", str(good),
@@ -145,6 +146,12 @@ def test_train_config_reward_section(tmp_path) -> None:
     assert r.returncode == 0, r.stderr
     meta = json.loads((out / "run.json").read_text())
     assert meta["reward"]["group_exp"] == 5.0 and meta["reward"]["goal"] == 3000.0
+    assert meta["sim"] == {"people": {"react_to_robot": True}}
+    bad_sim = tmp_path / "bad_sim.yaml"
+    bad_sim.write_text("sim:\n  people:\n    react_to_robt: true\n")
+    r = sango("train", "--scenario", "cog-simple", "--steps", "10", "--config", str(bad_sim),
+              "--out", str(tmp_path / "bad_sim"))  # fmt: skip
+    assert r.returncode == 2 and "people.react_to_robt" in r.stderr
 
 
 def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:

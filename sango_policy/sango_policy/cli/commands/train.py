@@ -22,8 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--config",
         default=None,
-        help="YAML overriding TrainConfig fields (e.g. gamma: 0.99), and RewardConfig fields "
-        "under a 'reward:' key (e.g. reward: {group_exp: 5.0})",
+        help="YAML overriding TrainConfig fields (e.g. gamma: 0.99), RewardConfig fields "
+        "under a 'reward:' key (e.g. reward: {group_exp: 5.0}) and the scenarios' SimConfig "
+        "under a 'sim:' key (e.g. sim: {people: {react_to_robot: true}})",
     )
     p.set_defaults(run=run)
 
@@ -44,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or (args.resume or f"runs/{tag}"))
     cfg = None
     reward = None
+    sim_overrides = None
     if args.config:
         from sango_sim.params import from_dict, load_yaml
 
@@ -58,6 +60,15 @@ def run(args: argparse.Namespace) -> int:
                     f"{args.config}: 'reward' must be a mapping of RewardConfig fields"
                 )
             reward = from_dict(RewardConfig, over, prefix="reward.")
+        sim = data.pop("sim", None)
+        if sim is not None:
+            if not isinstance(sim, dict):
+                raise UsageError(f"{args.config}: 'sim' must map SimConfig sections to values")
+            from ...env import scenario_config_with
+
+            for n in names:
+                scenario_config_with(n, sim)  # validate now: errors name the parameter
+            sim_overrides = sim
         cfg = from_dict(TrainConfig, data, prefix="train.")
     final = train(
         names,
@@ -69,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         resume=Path(args.resume) if args.resume else None,
         progress=not args.no_progress,
         reward=reward,
+        sim_overrides=sim_overrides,
     )
     print(f"model: {final}")
     return 0

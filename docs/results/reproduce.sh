@@ -25,5 +25,9 @@ for env in env-1 env-2 env-3; do
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --config "$R/people-react.yaml" --json "$R/$env-sango.json" > /dev/null
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --config "$R/people-react.yaml" --json "$R/$env-nogrouping.json" > /dev/null
 done
+for env in env-1 env-2 env-3; do  # models trained with reacting people, evaluated with them
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --config "$R/people-react.yaml" --policy "$R/react-trained-grouping.zip" --json "$R/$env-react-trained-grouping.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --config "$R/people-react.yaml" --policy "$R/react-trained-nogrouping.zip" --json "$R/$env-react-trained-nogrouping.json" > /dev/null
+done
 .venv/bin/sango report "$R"/env-*.json
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

@@ -107,7 +107,6 @@ class PeopleConfig:
     sfm_b_people_m: float = param(0.3, "SFM person repulsion range", low=0.0, low_open=True)
     sfm_a_wall: float = param(3.0, "SFM wall repulsion strength (m/s^2)", low=0.0)
     sfm_b_wall_m: float = param(0.2, "SFM wall repulsion range", low=0.0, low_open=True)
-    sfm_cohesion: float = param(1.0, "SFM group cohesion strength (m/s^2)", low=0.0)
     orca_neighbor_dist_m: float = param(
         3.0, "ORCA neighbour search distance", low=0.0, low_open=True
     )

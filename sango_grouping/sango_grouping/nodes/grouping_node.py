@@ -33,7 +33,7 @@ from sango_msgs_py.parameters import (
 )
 from sango_msgs_py.qos import profile_for
 from sango_msgs_py.stamps import NS_PER_S
-from sango_sim.nodes import EXECUTORS, NodeStartError, WarnThrottle, run_node
+from sango_sim.nodes import NodeStartError, WarnThrottle, executor_param, run_node
 from sango_sim.params import param, validate_fields
 
 WARN_EVERY_S = 2.0
@@ -54,12 +54,7 @@ class GroupingNodeConfig:
         "one step (0: equal stamps, as the sim node sends)",
         low=0.0,
     )
-    executor: str = param(
-        "single",
-        "rclpy executor: single or events (experimental)",
-        choices=EXECUTORS,
-        read_only=True,
-    )
+    executor: str = executor_param()
 
     def __post_init__(self) -> None:
         validate_fields(self)

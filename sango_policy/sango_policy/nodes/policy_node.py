@@ -43,7 +43,7 @@ from sango_msgs_py.qos import profile_for
 from sango_msgs_py.scan import ScanData, scan_from_msg
 from sango_sim.actions import STAY
 from sango_sim.config import AgentConfig, LidarConfig
-from sango_sim.nodes import EXECUTORS, NodeStartError, WarnThrottle, run_node
+from sango_sim.nodes import NodeStartError, WarnThrottle, executor_param, run_node
 from sango_sim.params import from_dict, param, validate_fields
 from sango_sim.scenarios import SCENARIOS, get_scenario
 
@@ -115,12 +115,7 @@ class PolicyNodeConfig:
     greedy_clearance_m: float = param(
         0.6, "greedy: a direction is free when its scan cone reads farther than this", low=0.0
     )
-    executor: str = param(
-        "single",
-        "rclpy executor: single or events (experimental)",
-        choices=EXECUTORS,
-        read_only=True,
-    )
+    executor: str = executor_param()
 
     def __post_init__(self) -> None:
         validate_fields(self)

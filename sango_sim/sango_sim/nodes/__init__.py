@@ -13,8 +13,20 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from ..params import param
+
 EXECUTORS = ("single", "events")
 EVENTS_POLL_S = 0.1
+
+
+def executor_param() -> Any:
+    """The read-only ``executor`` field every node config declares (see :func:`run_node`)."""
+    return param(
+        "single",
+        "rclpy executor: single (SingleThreadedExecutor) or events (experimental EventsExecutor)",
+        choices=EXECUTORS,
+        read_only=True,
+    )
 
 
 class WarnThrottle:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from ..params import param, validate_fields
 from ..scenarios import SCENARIOS
-from . import EXECUTORS
+from . import executor_param
 
 
 @dataclass(frozen=True)
@@ -59,12 +59,7 @@ class SimNodeConfig:
         0, "pause after this many steps since the last resume (0: never; for benchmarks)", low=0
     )
     publish_clock: bool = param(True, "publish the simulated time on /clock", read_only=True)
-    executor: str = param(
-        "single",
-        "rclpy executor: single (SingleThreadedExecutor) or events (experimental EventsExecutor)",
-        choices=EXECUTORS,
-        read_only=True,
-    )
+    executor: str = executor_param()
 
     def __post_init__(self) -> None:
         validate_fields(self)

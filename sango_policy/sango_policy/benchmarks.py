@@ -88,27 +88,14 @@ class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
 
 def _ppo_fps(make_env: Any, steps: int, n_envs: int) -> float:
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from .training import TrainConfig
+    from .training import TrainConfig, make_ppo
 
     torch.set_num_threads(1)
     c = TrainConfig()
     venv = DummyVecEnv([make_env for _ in range(n_envs)])
-    model = PPO(
-        "MultiInputPolicy",
-        venv,
-        learning_rate=c.learning_rate,
-        gamma=c.gamma,
-        n_steps=c.n_steps,
-        batch_size=c.batch_size,
-        n_epochs=c.n_epochs,
-        policy_kwargs={"net_arch": list(c.net_arch)},
-        device="cpu",
-        seed=0,
-        verbose=0,
-    )
+    model = make_ppo(venv, c, seed=0)
     model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, reset_num_timesteps=False)

@@ -126,6 +126,30 @@ def make_vec_env(
     return DummyVecEnv([factory(i) for i in range(n_envs)])
 
 
+def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None = None) -> Any:
+    """A fresh SB3 PPO (MultiInputPolicy, CPU) with the settings of ``cfg``: what training
+    and the training benchmark both use."""
+    from stable_baselines3 import PPO
+
+    return PPO(
+        "MultiInputPolicy",
+        venv,
+        learning_rate=cfg.learning_rate,
+        gamma=cfg.gamma,
+        n_steps=cfg.n_steps,
+        batch_size=cfg.batch_size,
+        n_epochs=cfg.n_epochs,
+        gae_lambda=cfg.gae_lambda,
+        ent_coef=cfg.ent_coef,
+        clip_range=cfg.clip_range,
+        policy_kwargs={"net_arch": list(cfg.net_arch)},
+        seed=seed,
+        device="cpu",
+        tensorboard_log=tensorboard_log,
+        verbose=0,
+    )
+
+
 def train(
     scenarios: tuple[str, ...],
     grouping: bool,
@@ -171,23 +195,7 @@ def train(
         model = PPO.load(start_from, env=venv, device="cpu")
         model.tensorboard_log = str(out / "tb")
     else:
-        model = PPO(
-            "MultiInputPolicy",
-            venv,
-            learning_rate=cfg.learning_rate,
-            gamma=cfg.gamma,
-            n_steps=cfg.n_steps,
-            batch_size=cfg.batch_size,
-            n_epochs=cfg.n_epochs,
-            gae_lambda=cfg.gae_lambda,
-            ent_coef=cfg.ent_coef,
-            clip_range=cfg.clip_range,
-            policy_kwargs={"net_arch": list(cfg.net_arch)},
-            seed=seed,
-            device="cpu",
-            tensorboard_log=str(out / "tb"),
-            verbose=0,
-        )
+        model = make_ppo(venv, cfg, seed, tensorboard_log=str(out / "tb"))
     every = cfg.checkpoint_every
     if start_from is None and cfg.bc_demo_steps > 0:
         from .pretrain import behaviour_clone, collect_demos

@@ -144,7 +144,7 @@ def test_edge_cases_of_the_kernels() -> None:
     wd, wu = np.full(2, np.inf), np.zeros((2, 2))
     pos = np.array([[0.15, 0.15], [1.0, 1.0]])
     vel = np.array([[1.0, 1.0], [np.nan, 0.0]])
-    new, v = kernels.move_people(pos, vel, 0.1, 0.25, empty._nearest, 0.1, 20, 20, wd, wu)
+    new, v = kernels.move_people(pos, vel, 0.1, 0.25, empty.nearest_squares, 0.1, 20, 20, wd, wu)
     np.testing.assert_allclose(new[0], [0.25, 0.25])  # moves freely (no obstacle at origin)
     np.testing.assert_array_equal(new[1], pos[1])  # NaN velocity: stays put
     assert np.all(np.isfinite(v[1]))

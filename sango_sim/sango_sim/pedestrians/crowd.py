@@ -275,7 +275,7 @@ class Crowd:
         new_vel = v_des.copy()
         grid = self.grid
         rows, cols = grid.cells.shape
-        nearest = grid._nearest
+        nearest = grid.nearest_squares
         if self._wall is None:
             self._wall = grid.obstacle_distance(self.pos)
         wd, wu = self._wall

@@ -27,32 +27,31 @@ class GridMap:
     cells: NDArray[np.int8]
     resolution_m: float
     occupied: NDArray[np.bool_] = field(init=False, repr=False)
-    _nearest: NDArray[np.float64] = field(init=False, repr=False)
-    _has_obstacles: bool = field(init=False, repr=False)
+    nearest_squares: NDArray[np.float64] = field(init=False, repr=False)
+    """(rows * cols, 9, 2): lower-left corners of the obstacle squares nearest each cell and
+    its 8 neighbours (inf with no obstacle); what the compiled distance kernels read."""
 
     def __post_init__(self) -> None:
         cells = np.ascontiguousarray(self.cells, dtype=np.int8)
         object.__setattr__(self, "cells", cells)
         occ = cells != FREE
         object.__setattr__(self, "occupied", occ)
-        object.__setattr__(self, "_has_obstacles", bool(occ.any()))
+        # For every cell: lower-left corners of the nearest obstacle squares of it and of its 8
+        # neighbours, so a point's distance to obstacles is 9 point-square distances. With no
+        # obstacle anywhere the corners are at infinity, so every distance is inf.
+        rows, cols = occ.shape
         if occ.any():
             _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
+            rr, cc = np.mgrid[0:rows, 0:cols]
+            nr = np.clip(rr[..., None] + _NEIGH[:, 0], 0, rows - 1)
+            nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
+            res = self.resolution_m
+            cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r,c,9,2)
         else:
-            idx = np.zeros((2, *occ.shape), dtype=np.int64)
-        # For every cell: lower-left corners of the nearest obstacle squares of it and of its 8
-        # neighbours, so a point's distance to obstacles is 9 point-square distances.
-        rows, cols = occ.shape
-        rr, cc = np.mgrid[0:rows, 0:cols]
-        nr = np.clip(rr[..., None] + _NEIGH[:, 0], 0, rows - 1)
-        nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
-        res = self.resolution_m
-        cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r, c, 9, 2)
-        if not occ.any():
-            cand = np.full(cand.shape, np.inf)  # no obstacle anywhere: every distance is inf
+            cand = np.full((rows, cols, 9, 2), np.inf)
         object.__setattr__(
             self,
-            "_nearest",
+            "nearest_squares",
             np.ascontiguousarray(cand.reshape(rows * cols, 9, 2), dtype=np.float64),
         )
 
@@ -105,14 +104,11 @@ class GridMap:
         Exact to the square of the nearest obstacle of the point's cell and its 8 neighbours.
         """
         p = np.asarray(xy, dtype=float).reshape(-1, 2)
-        n = p.shape[0]
-        if n == 0 or not self._has_obstacles:
-            return np.full(n, np.inf), np.zeros((n, 2))
         rows, cols = self.cells.shape
         return kernels.obstacle_distance(
             np.ascontiguousarray(p[:, 0]),
             np.ascontiguousarray(p[:, 1]),
-            self._nearest,
+            self.nearest_squares,
             float(self.resolution_m),
             rows,
             cols,

@@ -167,7 +167,8 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     assert r.returncode == 0, r.stderr
     tr = json.loads(out.read_text())
     assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
-    assert tr["ratio"] == round(tr["train_fps"] / tr["ceiling_fps"], 3)
+    # The ratio comes from the unrounded rates; the printed rates are rounded to 0.1.
+    assert abs(tr["ratio"] - tr["train_fps"] / tr["ceiling_fps"]) < 1e-3
     assert tr["train_fps"] > 0 and tr["ceiling_fps"] > 0
 
 

@@ -86,20 +86,23 @@ class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
         return self._obs, 0.0, False, self._t >= 200, {}
 
 
-def _ppo_fps(make_env: Any, steps: int, n_envs: int) -> float:
+def _ppo_fps(make_env: Any, steps: int, n_envs: int, env_processes: int) -> float:
     import torch
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from .training import TrainConfig, make_ppo
+    from .vec_env import sharded_vec_env
 
     torch.set_num_threads(1)
     c = TrainConfig()
-    venv = DummyVecEnv([make_env for _ in range(n_envs)])
-    model = make_ppo(venv, c, seed=0)
-    model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
-    t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, reset_num_timesteps=False)
-    return float(model.num_timesteps - c.n_steps * n_envs) / (time.perf_counter() - t0)
+    venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
+    try:
+        model = make_ppo(venv, c, seed=0)
+        model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        return float(model.num_timesteps - c.n_steps * n_envs) / (time.perf_counter() - t0)
+    finally:
+        venv.close()
 
 
 def _env_fps(make_env: Any, steps: int) -> float:
@@ -115,18 +118,24 @@ def _env_fps(make_env: Any, steps: int) -> float:
     return steps / (time.perf_counter() - t0)
 
 
-def bench_train(scenario: str, steps: int = 4096) -> dict[str, Any]:
+def bench_train(
+    scenario: str, steps: int = 4096, env_processes: int | None = None
+) -> dict[str, Any]:
     """End-to-end PPO env steps/s on the scenario and on the trivial env, in the same run;
-    also the env alone (``env_only_fps``), which bounds the first."""
+    also the env alone in one process (``env_only_fps``).
+
+    The scenario's envs are stepped by ``env_processes`` processes (default: training's); the
+    trivial env always runs in the learner's process, SB3's fastest case, so the ratio is
+    not flattered by pipe overhead on the ceiling."""
     from .env import SangoEnv
     from .observation import ObservationConfig, observation_space
     from .training import TrainConfig
 
-    n_envs = TrainConfig().n_envs
+    cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
     get_scenario(scenario)
-    train_fps = _ppo_fps(lambda: SangoEnv(scenario=scenario), steps, n_envs)
+    train_fps = _ppo_fps(lambda: SangoEnv(scenario=scenario), steps, cfg.n_envs, cfg.env_processes)
     space = observation_space(ObservationConfig(), True)
-    ceiling = _ppo_fps(lambda: _TrivialDictEnv(space), steps, n_envs)
+    ceiling = _ppo_fps(lambda: _TrivialDictEnv(space), steps, cfg.n_envs, 1)
     env_only = _env_fps(lambda: SangoEnv(scenario=scenario), steps)
     return {
         "scenario": scenario,
@@ -134,4 +143,5 @@ def bench_train(scenario: str, steps: int = 4096) -> dict[str, Any]:
         "ceiling_fps": round(ceiling, 1),
         "ratio": round(train_fps / ceiling, 3),
         "env_only_fps": round(env_only, 1),
+        "env_processes": cfg.env_processes,
     }

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from sango_sim.errors import ConfigError
 from sango_sim.params import from_dict, param, validate_fields
 
 from .errors import PolicyError
@@ -29,7 +30,13 @@ class TrainConfig:
 
     learning_rate: float = param(0.0006, "Adam learning rate (paper)", low=0.0, low_open=True)
     gamma: float = param(0.97, "discount (paper)", low=0.0, high=1.0)
-    n_envs: int = param(4, "vectorised envs (DummyVecEnv: one process)", low=1)
+    n_envs: int = param(4, "vectorised envs", low=1)
+    env_processes: int = param(
+        2,
+        "processes that step the envs, the learner's included (1 = all in the learner's; "
+        "the envs are split evenly; the episodes are the same for any value)",
+        low=1,
+    )
     n_steps: int = param(256, "rollout steps per env per update", low=8)
     batch_size: int = param(256, "minibatch size", low=8)
     n_epochs: int = param(5, "epochs per update", low=1)
@@ -46,6 +53,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
+        if self.env_processes > self.n_envs:
+            raise ConfigError(
+                f"train.env_processes must be <= train.n_envs ({self.n_envs}), "
+                f"got {self.env_processes}"
+            )
 
 
 class _EpisodeLogger:
@@ -103,11 +115,12 @@ def make_vec_env(
     seed: int,
     reward: RewardConfig | None = None,
     sim_overrides: dict[str, Any] | None = None,
+    env_processes: int = 1,
 ) -> Any:
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from .env import SangoEnv
+    from .vec_env import sharded_vec_env
 
     def factory(rank: int) -> Any:
         def _make() -> Any:
@@ -123,7 +136,7 @@ def make_vec_env(
 
         return _make
 
-    return DummyVecEnv([factory(i) for i in range(n_envs)])
+    return sharded_vec_env([factory(i) for i in range(n_envs)], env_processes)
 
 
 def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None = None) -> Any:
@@ -181,7 +194,15 @@ def train(
             reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
         if sim_overrides is None:
             sim_overrides = recorded_run.get("sim") or None
-    venv = make_vec_env(scenarios, grouping, cfg.n_envs, seed, reward, sim_overrides)
+    venv = make_vec_env(
+        scenarios,
+        grouping,
+        cfg.n_envs,
+        seed,
+        reward,
+        sim_overrides,
+        env_processes=cfg.env_processes,
+    )
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     ckpt = out / "checkpoint.zip"
@@ -244,6 +265,7 @@ def train(
         )
     finally:
         log.close()
+        venv.close()
     _atomic_save(model, ckpt)
     final = out / "model.zip"
     _atomic_save(model, final)

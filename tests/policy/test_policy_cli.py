@@ -167,6 +167,7 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     assert r.returncode == 0, r.stderr
     tr = json.loads(out.read_text())
     assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
+    assert tr["env_processes"] == 2  # training's default: the envs stepped on both cores
     # The ratio comes from the unrounded rates; the printed rates are rounded to 0.1.
     assert abs(tr["ratio"] - tr["train_fps"] / tr["ceiling_fps"]) < 1e-3
     assert tr["train_fps"] > 0 and tr["ceiling_fps"] > 0
@@ -175,6 +176,7 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
 @pytest.mark.parametrize(
     "args, name",
     [(("sim", "--steps", "0"), "--steps"), (("train", "--steps", "-3"), "--steps"),
+     (("train", "--env-processes", "9"), "--env-processes"),
      (("ros", "--cycles", "0"), "--cycles"), (("ros", "--dynamic", "-1"), "--dynamic")],
 )  # fmt: skip
 def test_bench_rejects_bad_counts(args, name) -> None:

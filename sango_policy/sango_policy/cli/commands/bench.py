@@ -23,6 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     t = bsub.add_parser("train", help="PPO training throughput vs a trivial-env ceiling")
     t.add_argument("--scenario", default="cog-complex")
     t.add_argument("--steps", type=int, default=4096)
+    t.add_argument(
+        "--env-processes",
+        type=int,
+        default=None,
+        help="processes stepping the envs (default: train.env_processes)",
+    )
     t.add_argument("--json", default=None)
     t.set_defaults(run=run_train)
     r = bsub.add_parser("ros", help="closed-loop latency of the three-node graph")
@@ -67,9 +73,14 @@ def run_grouping(args: argparse.Namespace) -> int:
 
 def run_train(args: argparse.Namespace) -> int:
     from ...benchmarks import bench_train
+    from ...training import TrainConfig
+    from ..errors import UsageError
 
     _at_least_one(steps=args.steps)
-    return _emit(bench_train(args.scenario, args.steps), args.json)
+    n_envs = TrainConfig().n_envs
+    if args.env_processes is not None and not 1 <= args.env_processes <= n_envs:
+        raise UsageError(f"--env-processes must be in 1..{n_envs}, got {args.env_processes}")
+    return _emit(bench_train(args.scenario, args.steps, args.env_processes), args.json)
 
 
 def run_ros(args: argparse.Namespace) -> int:

@@ -1,0 +1,241 @@
+"""A vectorised env that steps its envs in the learner's process and helper processes.
+
+The envs are split into contiguous shards: the first is stepped in the learner's process,
+each other one by a forked helper that owns a ``DummyVecEnv`` over its shard. Two things
+matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
+
+- one pipe round trip per helper and vector step, not one per env as in SB3's
+  ``SubprocVecEnv`` (which trained slower with 4 envs in 4 processes than all in one:
+  754 against 871 steps/s);
+- both sides poll the pipe in a short busy loop before they block: a blocking round trip
+  cost 170-620 us here (waking a halted vCPU), a polled one 34-67 us
+  (``docs/bench/pipe_latency.py``). A helper idle for more than ``spin_s`` blocks, so it
+  does not burn a core through a PPO update.
+
+Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
+so training with any number of processes gives the same episodes (tests/policy check it).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+
+from .errors import PolicyError
+
+SPIN_S = 0.05
+
+
+def _recv(remote: Any, spin_s: float = SPIN_S) -> Any:
+    """``remote.recv()``, polling for up to ``spin_s`` before blocking."""
+    t0 = time.perf_counter()
+    while not remote.poll():
+        if time.perf_counter() - t0 > spin_s:
+            remote.poll(None)
+            break
+    return remote.recv()
+
+
+class WorkerError(PolicyError):
+    """An env raised in a helper process (the message carries its traceback), or a helper died."""
+
+
+def _handle(venv: Any, cmd: str, data: Any) -> Any:
+    """Carry out one command on a shard's ``DummyVecEnv`` (in a helper or in the learner)."""
+    if cmd == "step":
+        venv.step_async(data)
+        return venv.step_wait()
+    if cmd == "reset":
+        seeds, options = data
+        venv._seeds, venv._options = list(seeds), list(options)
+        return venv.reset(), list(venv.reset_infos)
+    if cmd == "get_attr":
+        return venv.get_attr(data[0], data[1])
+    if cmd == "set_attr":
+        return venv.set_attr(data[0], data[1], data[2])
+    if cmd == "env_method":
+        name, args, kwargs, idx = data
+        return venv.env_method(name, *args, indices=idx, **kwargs)
+    if cmd == "env_is_wrapped":
+        return venv.env_is_wrapped(data[0], data[1])
+    raise ValueError(f"unknown command {cmd!r}")
+
+
+def _helper(remote: Any, parent_remote: Any, fns: list[Callable[[], Any]]) -> None:
+    # Ctrl-C reaches the whole process group: the learner handles it and closes the helpers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent_remote.close()
+    try:
+        venv = DummyVecEnv(fns)
+    except Exception:
+        remote.send(("error", traceback.format_exc()))
+        return
+    remote.send(("ok", None))
+    while True:
+        try:
+            cmd, data = _recv(remote)
+        except EOFError:  # the learner is gone
+            break
+        if cmd == "close":
+            venv.close()
+            remote.send(("ok", None))
+            break
+        try:
+            out = _handle(venv, cmd, data)
+        except Exception:
+            remote.send(("error", traceback.format_exc()))
+        else:
+            remote.send(("ok", out))
+
+
+def _split(n: int, parts: int) -> list[range]:
+    """``n`` env indices in ``parts`` contiguous slices whose sizes differ by at most one."""
+    bounds = np.linspace(0, n, parts + 1).round().astype(int)
+    return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
+
+
+def sharded_vec_env(env_fns: Sequence[Callable[[], Any]], processes: int) -> Any:
+    """A ``DummyVecEnv`` for one process, a :class:`ShardedVecEnv` for more."""
+    if processes == 1:
+        return DummyVecEnv(list(env_fns))
+    return ShardedVecEnv(env_fns, processes)
+
+
+class ShardedVecEnv(VecEnv):  # type: ignore[misc]
+    """``len(env_fns)`` envs in ``processes`` shards: the first stepped in this process, the
+    others by forked helpers (Linux ``fork``; the factories are inherited, not pickled)."""
+
+    def __init__(self, env_fns: Sequence[Callable[[], Any]], processes: int) -> None:
+        n = len(env_fns)
+        if not 1 <= processes <= n:
+            raise PolicyError(f"train.env_processes must be in 1..{n} (the envs), got {processes}")
+        self._shards = _split(n, processes)
+        ctx = mp.get_context("fork")
+        self._remotes: list[Any] = []
+        self._procs: list[Any] = []
+        for sl in self._shards[1:]:
+            remote, child = ctx.Pipe()
+            fns = [env_fns[i] for i in sl]
+            p = ctx.Process(target=_helper, args=(child, remote, fns), daemon=True)
+            p.start()
+            child.close()
+            self._remotes.append(remote)
+            self._procs.append(p)
+        self._closed = False
+        self._local = DummyVecEnv([env_fns[i] for i in self._shards[0]])
+        for r in self._remotes:
+            self._reply(r)
+        super().__init__(n, self._local.observation_space, self._local.action_space)
+        self.metadata = self._local.metadata
+
+    def _reply(self, remote: Any) -> Any:
+        try:
+            status, payload = _recv(remote)
+        except EOFError as e:
+            raise WorkerError("an env helper process died") from e
+        if status == "error":
+            raise WorkerError(f"an env failed in a helper process:\n{payload}")
+        return payload
+
+    def _run(self, cmd: str, make: Callable[[range, list[int]], Any], indices: Any = None) -> list:
+        """Send ``cmd`` to the shards holding ``indices`` (all by default), do the local
+        shard's part meanwhile, and return the shards' results in env order."""
+        wanted = self._get_indices(indices) if indices is not None else None
+        jobs = []
+        for k, sl in enumerate(self._shards):
+            local = (
+                list(range(len(sl)))
+                if wanted is None
+                else [i - sl.start for i in wanted if i in sl]
+            )
+            if local:
+                jobs.append((k, make(sl, local)))
+        for k, data in jobs:
+            if k > 0:
+                self._remotes[k - 1].send((cmd, data))
+        results: list[Any] = []
+        err: Exception | None = None
+        for k, data in jobs:  # collect every reply, so no pipe is left out of step
+            try:
+                results.append(
+                    _handle(self._local, cmd, data)
+                    if k == 0
+                    else self._reply(self._remotes[k - 1])
+                )
+            except Exception as e:
+                err = err or e
+        if err is not None:
+            raise err
+        return results
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> Any:
+        res = self._run("step", lambda sl, _: self._actions[sl.start : sl.stop])
+        obs = self._join_obs([x[0] for x in res])
+        rews = np.concatenate([x[1] for x in res])
+        dones = np.concatenate([x[2] for x in res])
+        infos = [i for x in res for i in x[3]]
+        return obs, rews, dones, infos
+
+    def reset(self) -> Any:
+        res = self._run(
+            "reset",
+            lambda sl, _: ([self._seeds[i] for i in sl], [self._options[i] for i in sl]),
+        )
+        self.reset_infos = [i for x in res for i in x[1]]
+        self._reset_seeds()
+        self._reset_options()
+        return self._join_obs([x[0] for x in res])
+
+    @staticmethod
+    def _join_obs(parts: list[Any]) -> Any:
+        if isinstance(parts[0], dict):
+            return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        return np.concatenate(parts)
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        res = self._run("get_attr", lambda _, loc: (attr_name, loc), indices)
+        return [v for part in res for v in part]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        self._run("set_attr", lambda _, loc: (attr_name, value, loc), indices)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
+    ) -> list[Any]:
+        res = self._run(
+            "env_method", lambda _, loc: (method_name, method_args, method_kwargs, loc), indices
+        )
+        return [v for part in res for v in part]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        res = self._run("env_is_wrapped", lambda _, loc: (wrapper_class, loc), indices)
+        return [v for part in res for v in part]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return self.env_method("render")
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self._local.close()
+        for r in self._remotes:
+            try:
+                r.send(("close", None))
+                _recv(r, spin_s=0.0)
+            except (BrokenPipeError, EOFError, OSError):
+                pass
+        for p in self._procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()

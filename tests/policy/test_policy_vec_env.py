@@ -1,0 +1,102 @@
+"""The sharded vec env steps the same episodes as SB3's DummyVecEnv, reports helper errors,
+and leaves no process behind."""
+
+import csv
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sango_policy.env import SangoEnv
+from sango_policy.training import TrainConfig, train
+from sango_policy.vec_env import ShardedVecEnv, WorkerError
+from sango_sim.errors import ConfigError
+
+
+def _fns(n: int) -> list:
+    return [lambda: SangoEnv(scenario="cog-simple") for _ in range(n)]
+
+
+def test_sharded_steps_exactly_like_dummy() -> None:
+    ref, sh = DummyVecEnv(_fns(3)), ShardedVecEnv(_fns(3), 2)
+    try:
+        assert sh.num_envs == 3 and sh.observation_space == ref.observation_space
+        ref.seed(5)
+        sh.seed(5)
+        o_ref, o_sh = ref.reset(), sh.reset()
+        acts = np.random.default_rng(1).integers(0, 9, (300, 3))
+        dones = 0
+        for a in acts:
+            for k in o_ref:
+                np.testing.assert_array_equal(o_ref[k], o_sh[k])
+            o_ref, r_ref, d_ref, i_ref = ref.step(a)
+            o_sh, r_sh, d_sh, i_sh = sh.step(a)
+            np.testing.assert_array_equal(r_ref, r_sh)
+            np.testing.assert_array_equal(d_ref, d_sh)
+            assert [i.get("episode_metrics") for i in i_ref] == [
+                i.get("episode_metrics") for i in i_sh
+            ]
+            dones += int(d_ref.sum())
+        assert dones > 0  # episodes ended and were reset inside the helper too
+        sh.set_attr("grouping", False, indices=[0, 2])
+        assert sh.get_attr("grouping") == [False, True, False]
+        assert sh.get_attr("grouping", indices=[2]) == [False]
+        assert sh.env_method("get_wrapper_attr", "grouping", indices=[1, 2]) == [True, False]
+    finally:
+        ref.close()
+        sh.close()
+    assert not any(p.is_alive() for p in sh._procs)
+
+
+class _Explodes(gym.Env):
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(9)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        if action == 8:
+            raise RuntimeError("boom in step")
+        return np.zeros(2, np.float32), 0.0, False, False, {}
+
+
+def test_helper_error_names_the_cause_and_the_env_stays_usable() -> None:
+    sh = ShardedVecEnv([_Explodes, _Explodes], 2)
+    try:
+        sh.reset()
+        with pytest.raises(WorkerError, match="boom in step"):
+            sh.step(np.array([0, 8]))  # env 1 lives in the helper
+        obs, *_ = sh.step(np.array([0, 0]))  # every pipe is still in step
+        assert obs.shape == (2, 2)
+    finally:
+        sh.close()
+    assert not any(p.is_alive() for p in sh._procs)
+
+
+def test_more_processes_than_envs_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match=r"train\.env_processes"):
+        TrainConfig(n_envs=2, env_processes=3)
+
+
+def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -> None:
+    logs = []
+    for procs in (1, 2):
+        cfg = TrainConfig(
+            n_envs=2,
+            env_processes=procs,
+            n_steps=64,
+            batch_size=64,
+            n_epochs=1,
+            net_arch=(8,),
+            bc_demo_steps=200,
+            bc_epochs=1,
+        )
+        out = tmp_path / f"p{procs}"
+        train(("cog-simple",), True, 640, 3, out, cfg, progress=False)
+        with (out / "episodes.csv").open() as f:
+            logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])
+    assert len(logs[0]) > 5
+    assert logs[0] == logs[1]

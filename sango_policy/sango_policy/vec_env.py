@@ -5,12 +5,12 @@ each other one by a forked helper that owns a ``DummyVecEnv`` over its shard. Tw
 matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
 
 - one pipe round trip per helper and vector step, not one per env as in SB3's
-  ``SubprocVecEnv`` (which trained slower with 4 envs in 4 processes than all in one:
-  754 against 871 steps/s);
-- both sides poll the pipe in a short busy loop before they block: a blocking round trip
-  cost 170-620 us here (waking a halted vCPU), a polled one 34-67 us
-  (``docs/bench/pipe_latency.py``). A helper idle for more than ``spin_s`` blocks, so it
-  does not burn a core through a PPO update.
+  ``SubprocVecEnv``, and the learner's process steps a shard itself instead of waiting;
+- both sides poll the pipe in a short busy loop before they block: waking a halted vCPU
+  makes a blocking round trip cost 56-170 us here, a polled one 31-59 us
+  (``docs/bench/pipe_latency.py``, output in ``docs/bench/pipe-latency.txt``; an earlier
+  run of the same script gave 170-620 us blocking). A helper idle for more than ``SPIN_S``
+  blocks, so it does not burn a core through a PPO update.
 
 Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
 so training with any number of processes gives the same episodes (tests/policy check it).

@@ -24,29 +24,45 @@ def collect_demos(
     n_steps: int,
     seed: int,
     sim_overrides: dict[str, Any] | None = None,
+    demonstrator: str = "waypoint",
+    step_cost: float = 0.25,
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
-    """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios."""
-    from .env import scenario_config_with
+    """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios.
 
+    ``demonstrator``: ``waypoint`` (:class:`WaypointAgent`) or ``clairvoyant``
+    (:func:`~sango_policy.oracle.plan`, which knows the people's future: the least
+    personal-zone discomfort plus ``step_cost`` per step, and with ``grouping`` the group-zone
+    discomfort too, so each agent is shown what its own reward asks for)."""
+    from .env import scenario_config_with
+    from .oracle import plan
+
+    if demonstrator not in ("waypoint", "clairvoyant"):
+        raise ValueError(f"demonstrator must be waypoint or clairvoyant, got {demonstrator!r}")
     rng = np.random.default_rng(seed)
-    worlds = [
-        SangoWorld(scenario_config_with(s, sim_overrides), WorldConfig(grouping=grouping), seed)
-        for s in scenarios
-    ]
+    cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
+    worlds = [SangoWorld(c, WorldConfig(grouping=grouping), seed) for c in cfgs]
     agent = WaypointAgent()
     obs_rows: list[dict[str, NDArray[np.float32]]] = []
     actions: list[int] = []
     while len(actions) < n_steps:
-        world = worlds[int(rng.integers(len(worlds)))]
-        obs = world.reset(int(rng.integers(2**31 - 1)))
-        for _ in range(world.sim.config.tau):
-            a = agent.act(world.sim)
+        k = int(rng.integers(len(worlds)))
+        world, ep_seed = worlds[k], int(rng.integers(2**31 - 1))
+        script: tuple[int, ...] | None = None
+        if demonstrator == "clairvoyant":
+            script = plan(cfgs[k], ep_seed, groups=grouping, step_cost=step_cost).actions
+            if not script:
+                continue  # the goal cannot be reached within the horizon
+        obs = world.reset(ep_seed)
+        for t in range(world.sim.config.tau):
+            a = agent.act(world.sim) if script is None else script[t]
             obs_rows.append(obs)
             actions.append(a)
             info, _ = world.step(a)
             obs = world.observe()
             if info.reached_goal or info.timeout or len(actions) >= n_steps:
                 break
+            if script is not None and t + 1 == len(script):
+                raise AssertionError(f"clairvoyant plan of seed {ep_seed} did not reach the goal")
     keys = obs_rows[0].keys()
     batch = {k: np.stack([o[k] for o in obs_rows]) for k in keys}
     return batch, np.asarray(actions, dtype=np.int64)

@@ -50,6 +50,15 @@ class TrainConfig:
         30_000, "behaviour-cloning warm start: demonstration steps (0 = from scratch)", low=0
     )
     bc_epochs: int = param(8, "behaviour-cloning epochs over the demonstrations", low=1)
+    bc_demonstrator: str = param(
+        "waypoint",
+        "who the warm start imitates: the waypoint baseline, or the clairvoyant planner "
+        "(sango_policy.oracle), which knows the people's future",
+        choices=("waypoint", "clairvoyant"),
+    )
+    bc_step_cost: float = param(
+        0.25, "clairvoyant demonstrator: discomfort units one step costs it", low=0.0
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
@@ -222,12 +231,26 @@ def train(
         from .pretrain import behaviour_clone, collect_demos
 
         demo_obs, demo_act = collect_demos(
-            scenarios, grouping, cfg.bc_demo_steps, seed, sim_overrides
+            scenarios,
+            grouping,
+            cfg.bc_demo_steps,
+            seed,
+            sim_overrides,
+            demonstrator=cfg.bc_demonstrator,
+            step_cost=cfg.bc_step_cost,
         )
         acc = behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)
         (out / "bc.json").write_text(
-            json.dumps({"demo_steps": len(demo_act), "epochs": cfg.bc_epochs, "accuracy": acc})
+            json.dumps(
+                {
+                    "demonstrator": cfg.bc_demonstrator,
+                    "demo_steps": len(demo_act),
+                    "epochs": cfg.bc_epochs,
+                    "accuracy": acc,
+                }
+            )
         )
+        _atomic_save(model, out / "bc_model.zip")  # the warm-start policy, before PPO
     log = _EpisodeLogger(out / "episodes.csv")
     meta = {
         "scenarios": list(scenarios),

@@ -1,0 +1,243 @@
+"""A clairvoyant lower bound on personal-zone discomfort, by dynamic programming.
+
+When people do not see the robot (``people.react_to_robot`` false, the default and the
+paper's setting), their trajectories do not depend on what the robot does. So one episode's
+people can be simulated ahead with the robot standing still, and the robot's best reply to
+them found exactly: the robot lives on the lattice of its own moves (``step_cells`` cells
+apart), and a time-expanded search over (lattice node, step) finds the sequence of king moves
+that reaches the goal with the least personal-zone discomfort, as docs/METRICS.md defines it
+(intrusion depth plus +1 per entry into a person's 1.2 m zone, summed over the steps).
+
+No policy that sees only the present can do better on that term, whatever it observes. The
+group-zone term is left out of the optimisation: it depends on the groups the tracker finds
+in the robot's view, which depend on the path; the replayed path's group-zone discomfort is
+measured, not bounded. :func:`replay` runs the plan through the real :class:`SangoWorld`,
+so the bound is checked against the metrics code rather than trusted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sango_grouping import GroupingConfig
+from sango_grouping.dbscan import dbscan
+from sango_grouping.groups import groups_from_labels
+from sango_sim.actions import KING_MOVES, STAY
+from sango_sim.config import SimConfig
+from sango_sim.worlds.grid import FREE
+
+from .errors import PolicyError
+from .metrics import GROUP_WEIGHT, GROUP_ZONE_M, PERSONAL_M, EpisodeStats
+from .world import SangoWorld, WorldConfig
+
+_MOVES = [a for a in range(len(KING_MOVES)) if a != STAY] + [STAY]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The least-cost path of one episode (``actions`` empty and ``cost`` inf if the goal is
+    unreachable within the deadline)."""
+
+    seed: int
+    cost: float
+    steps: int
+    actions: tuple[int, ...]
+
+
+def _lattice(world: SangoWorld) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Lattice nodes reachable in principle (every point start + step * (i, j) inside the
+    grid) and, per move, the neighbour index of each node (-1 where the move is blocked)."""
+    sim = world.sim
+    res = sim.grid.resolution_m
+    k = sim.config.agent.step_cells
+    step = k * res
+    sx, sy = sim.agent_xy
+    i0, i1 = -int(sx // step), int((sim.grid.width_m - sx) // step)
+    j0, j1 = -int(sy // step), int((sim.grid.height_m - sy) // step)
+    ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
+    nodes = np.stack([sx + step * ii.ravel(), sy + step * jj.ravel()], axis=1)
+    w, h = ii.shape
+    flat = np.arange(nodes.shape[0]).reshape(w, h)
+    nb = np.full((len(_MOVES), nodes.shape[0]), -1, dtype=np.int64)
+    for m, a in enumerate(_MOVES):
+        d = KING_MOVES[a]
+        if a == STAY:
+            nb[m] = np.arange(nodes.shape[0])
+            continue
+        ok = np.ones(nodes.shape[0], dtype=bool)
+        for c in range(1, k + 1):  # the simulator refuses a move if any cell on it is not free
+            ok &= sim.grid.kind_at(nodes + d * (c * res)) == FREE
+        ti, tj = ii.ravel() + d[0], jj.ravel() + d[1]
+        inside = (ti >= i0) & (ti <= i1) & (tj >= j0) & (tj <= j1)
+        ok &= inside
+        nb[m, ok] = flat[ti[ok] - i0, tj[ok] - j0]
+    return nodes, nb
+
+
+def _hull_distance(nodes: NDArray[np.float64], hull: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``distance_to_hull`` of every node at once (0 inside a polygon of non-zero area)."""
+    k = hull.shape[0]
+    if k == 1:
+        return np.hypot(*(nodes - hull[0]).T)
+    best = np.full(nodes.shape[0], np.inf)
+    pos = np.zeros(nodes.shape[0], dtype=np.int64)
+    neg = np.zeros_like(pos)
+    area2 = 0.0
+    for i in range(k):
+        a, b = hull[i], hull[(i + 1) % k]
+        e = b - a
+        tx, ty = nodes[:, 0] - a[0], nodes[:, 1] - a[1]
+        cross = e[0] * ty - e[1] * tx
+        pos += cross >= 0
+        neg += cross <= 0
+        area2 += a[0] * b[1] - b[0] * a[1]
+        length2 = float(e @ e)
+        along = np.clip((tx * e[0] + ty * e[1]) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+        best = np.minimum(best, np.hypot(tx - along * e[0], ty - along * e[1]))
+    if area2 != 0.0:
+        best[(pos == k) | (neg == k)] = 0.0
+    return best
+
+
+class _GroupZones:
+    """Per step, the group-zone cost of every lattice node: the DBSCAN clusters of all people
+    (the tracker clusters those within ``vicinity_m`` of the robot; near the robot, where
+    the zone matters, the two agree), each cluster's 1.5 m zone, and which zone at the step
+    before a cluster continues (most shared members), for the entry count."""
+
+    def __init__(self, grouping: GroupingConfig) -> None:
+        self.cfg = grouping
+        self.prev_members: list[set[int]] = []
+        self.prev_inside = np.zeros((0, 0), dtype=bool)
+
+    def step(
+        self, nodes: NDArray[np.float64], pos: NDArray[np.float64], t_s: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
+        """(depth per node, inside (groups, nodes), the matching zone one step before)."""
+        labels, core = dbscan(pos, self.cfg.eps_m, self.cfg.min_samples)
+        groups = groups_from_labels(pos, labels, core, np.arange(len(pos)), t_s)
+        n = nodes.shape[0]
+        if not groups:
+            self.prev_members, self.prev_inside = [], np.zeros((0, n), dtype=bool)
+            return np.zeros(n), np.zeros((0, n), dtype=bool), np.zeros((0, n), dtype=bool)
+        g = np.stack([_hull_distance(nodes, np.asarray(gr.hull)) for gr in groups])
+        inside = g < GROUP_ZONE_M
+        depth = GROUP_WEIGHT * np.maximum(0.0, 1.0 - g / GROUP_ZONE_M).sum(axis=0)
+        before = np.zeros_like(inside)
+        for j, gr in enumerate(groups):
+            shared = [len(set(gr.members) & m) for m in self.prev_members]
+            if shared and max(shared) > 0:
+                before[j] = self.prev_inside[int(np.argmax(shared))]
+        self.prev_members = [set(gr.members) for gr in groups]
+        self.prev_inside = inside
+        return depth, inside, before
+
+
+def plan(
+    sim_cfg: SimConfig,
+    seed: int,
+    deadline: int | None = None,
+    groups: bool = False,
+    step_cost: float = 0.0,
+    grouping: GroupingConfig | None = None,
+) -> Plan:
+    """The king moves that reach the goal within ``deadline`` steps (default: the horizon)
+    at the least cost, knowing where every person will be. The cost is the personal-zone
+    discomfort, plus ``step_cost`` per step, plus with ``groups`` the group-zone discomfort
+    of the clusters :class:`_GroupZones` finds (an approximation of the tracker's). With
+    neither, the least cost is a lower bound on any policy's personal-zone discomfort."""
+    if sim_cfg.people.react_to_robot:
+        raise PolicyError(
+            "people.react_to_robot: the clairvoyant planner needs people who ignore the robot"
+        )
+    if step_cost < 0:
+        raise PolicyError(f"step_cost must be >= 0, got {step_cost}")
+    world = SangoWorld(sim_cfg, WorldConfig(grouping=False), seed=seed)
+    sim = world.sim
+    tau = sim_cfg.tau if deadline is None else min(deadline, sim_cfg.tau)
+    sim.reset(seed)
+    nodes, nb = _lattice(world)
+    at_goal = np.hypot(*(nodes - sim.goal_xy).T) <= sim_cfg.agent.goal_tolerance_m
+    n_nodes = nodes.shape[0]
+    start = int(np.argmin(np.hypot(*(nodes - sim.agent_xy).T)))
+    zones = _GroupZones(grouping or GroupingConfig()) if groups else None
+    value = np.full(n_nodes, np.inf)
+    value[start] = 0.0
+    parent = np.full((tau, n_nodes), -1, dtype=np.int8)
+    inside_prev = np.zeros((sim.crowd.n, n_nodes), dtype=bool)
+    best, best_t, best_node = np.inf, -1, -1
+    for t in range(tau):
+        sim.step(STAY)  # people move as they would whatever the robot did
+        pos = sim.crowd.pos
+        d = np.hypot(nodes[None, :, 0] - pos[:, None, 0], nodes[None, :, 1] - pos[:, None, 1])
+        inside = d < PERSONAL_M
+        depth = np.maximum(0.0, 1.0 - d / PERSONAL_M).sum(axis=0) + step_cost
+        count = inside.sum(axis=0)
+        if zones is not None:
+            g_depth, g_in, g_before = zones.step(nodes, pos, sim.t * sim_cfg.dt_s)
+            depth = depth + g_depth
+        new = np.full(n_nodes, np.inf)
+        for m in range(len(_MOVES)):
+            src = np.nonzero((nb[m] >= 0) & np.isfinite(value))[0]
+            dst = nb[m, src]
+            entries = count[dst] - (inside[:, dst] & inside_prev[:, src]).sum(axis=0)
+            if zones is not None:
+                entries = entries + GROUP_WEIGHT * (
+                    g_in[:, dst].sum(axis=0) - (g_in[:, dst] & g_before[:, src]).sum(axis=0)
+                )
+            cand = value[src] + depth[dst] + entries
+            better = cand < new[dst]  # each move maps nodes one to one: no clashes
+            new[dst[better]] = cand[better]
+            parent[t, dst[better]] = m
+        reach = np.nonzero(at_goal & np.isfinite(new))[0]
+        if len(reach) and new[reach].min() < best:
+            k = reach[np.argmin(new[reach])]
+            best, best_t, best_node = float(new[k]), t, int(k)
+        new[at_goal] = np.inf  # the episode ends on reaching the goal
+        value, inside_prev = new, inside
+        if not np.isfinite(value).any() or value.min() >= best:
+            break  # costs are >= 0: no later arrival can beat the best one
+    if best_t < 0:
+        return Plan(seed, float("inf"), 0, ())
+    source = np.full_like(nb, -1)  # source[m, q]: the node that move m takes to q
+    for m in range(len(_MOVES)):
+        ok = np.nonzero(nb[m] >= 0)[0]
+        source[m, nb[m, ok]] = ok
+    actions = []
+    node = best_node
+    for t in range(best_t, -1, -1):
+        m = int(parent[t, node])
+        actions.append(_MOVES[m])
+        node = int(source[m, node])
+    if node != start:
+        raise AssertionError("clairvoyant plan: backtracking did not end at the start")
+    return Plan(seed, best, best_t + 1, tuple(reversed(actions)))
+
+
+class ReplayAgent:
+    """Plays a fixed action sequence, then stands still."""
+
+    name = "replay"
+
+    def __init__(self, actions: tuple[int, ...]) -> None:
+        self.actions = actions
+        self._k = 0
+
+    def reset(self, sim: object) -> None:
+        self._k = 0
+
+    def act(self, sim: object, groups: object) -> int:
+        a = self.actions[self._k] if self._k < len(self.actions) else STAY
+        self._k += 1
+        return a
+
+
+def replay(sim_cfg: SimConfig, p: Plan) -> EpisodeStats:
+    """Run a plan through the real world and metrics; the stats of that episode."""
+    from .episode import run_episode
+
+    world = SangoWorld(sim_cfg, WorldConfig(grouping=True), seed=p.seed)
+    return run_episode(world, ReplayAgent(p.actions), seed=p.seed).stats

@@ -1,0 +1,100 @@
+"""The clairvoyant planner: its premise (people ignore the robot), its plans replayed through
+the real metrics, and its bound against real agents."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sango_grouping.groups import distance_to_hull
+from sango_policy.agents.baselines import GreedyAgent, WaypointAgent
+from sango_policy.episode import run_episode
+from sango_policy.errors import PolicyError
+from sango_policy.oracle import _hull_distance, plan, replay
+from sango_policy.pretrain import collect_demos
+from sango_policy.world import SangoWorld, WorldConfig
+from sango_sim.scenarios import get_scenario
+from sango_sim.simulator import Simulator
+
+
+def _cfg(name: str = "env-2"):
+    return get_scenario(name).config
+
+
+def test_people_move_the_same_whatever_the_robot_does() -> None:
+    """The premise of the planner: with the default (invisible robot) people."""
+    a, b = Simulator(_cfg(), seed=4), Simulator(_cfg(), seed=4)
+    a.reset(4)
+    b.reset(4)
+    moves = np.random.default_rng(0).integers(0, 9, 60)
+    for m in moves.tolist():
+        a.step(8)
+        b.step(m)
+        np.testing.assert_array_equal(a.crowd.pos, b.crowd.pos)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_plan_replays_to_the_goal_with_the_planned_discomfort(seed) -> None:
+    cfg = _cfg()
+    p = plan(cfg, seed)
+    stats = replay(cfg, p)
+    assert stats.outcome == "goal" and stats.steps == p.steps == len(p.actions)
+    assert stats.discomfort_people == pytest.approx(p.cost, abs=1e-9)
+
+
+def test_the_bound_is_below_every_successful_baseline_episode() -> None:
+    cfg = _cfg("env-1")
+    checked = 0
+    for seed in range(6):
+        bound = plan(cfg, seed).cost
+        for agent in (WaypointAgent(), GreedyAgent()):
+            world = SangoWorld(cfg, WorldConfig(grouping=False), seed=seed)
+            res = run_episode(world, agent, seed=seed)
+            if res.outcome == "goal":
+                assert bound <= res.stats.discomfort_people + 1e-9
+                checked += 1
+    assert checked >= 4
+
+
+def test_a_deadline_can_only_raise_the_cost_and_step_cost_shortens_paths() -> None:
+    cfg = _cfg()
+    free = plan(cfg, 1)
+    tight = plan(cfg, 1, deadline=free.steps - 1)
+    assert not tight.actions or tight.cost >= free.cost
+    hurried = plan(cfg, 1, step_cost=2.0)
+    assert hurried.steps <= free.steps
+
+
+def test_group_aware_plans_keep_out_of_group_zones() -> None:
+    cfg = _cfg("env-3")
+    people_only = [replay(cfg, plan(cfg, s)) for s in range(4)]
+    with_groups = [replay(cfg, plan(cfg, s, groups=True)) for s in range(4)]
+    g0 = sum(e.discomfort - e.discomfort_people for e in people_only)
+    g1 = sum(e.discomfort - e.discomfort_people for e in with_groups)
+    assert all(e.outcome == "goal" for e in with_groups)
+    assert g1 < g0
+
+
+def test_people_who_react_are_refused() -> None:
+    cfg = _cfg()
+    cfg = dataclasses.replace(cfg, people=dataclasses.replace(cfg.people, react_to_robot=True))
+    with pytest.raises(PolicyError, match="react_to_robot"):
+        plan(cfg, 0)
+
+
+def test_vectorised_hull_distance_matches_the_grouping_module() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-4, 4, (300, 2))
+    for k in (1, 2, 3, 5):
+        hull = rng.uniform(-2, 2, (k, 2))
+        if k >= 3:  # a convex polygon in counter-clockwise order
+            c = hull.mean(axis=0)
+            hull = hull[np.argsort(np.arctan2(*(hull - c).T[::-1]))]
+        want = np.array([distance_to_hull(p, hull) for p in pts])
+        np.testing.assert_allclose(_hull_distance(pts, hull), want, atol=1e-12)
+
+
+def test_clairvoyant_demonstrations_are_goal_reaching_king_moves() -> None:
+    obs, act = collect_demos(("env-2",), True, 120, 0, demonstrator="clairvoyant")
+    assert len(act) == 120 and set(act.tolist()) <= set(range(9))
+    assert {"agent", "groups"} <= set(obs) and len(obs["agent"]) == 120

@@ -53,6 +53,11 @@ def make_agent(
         return AstarAgent(), "astar"
     if policy == "waypoint":
         return WaypointAgent(), "waypoint"
+    if policy == "predictive":
+        from .oracle import PredictiveAgent
+
+        label = "predictive (groups)" if grouping else "predictive"
+        return PredictiveAgent(groups=grouping), label
     space = observation_space(ObservationConfig(), grouping)
     return PpoAgent(policy, space), Path(policy).name
 

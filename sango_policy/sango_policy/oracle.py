@@ -17,6 +17,7 @@ so the bound is checked against the metrics code rather than trusted.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +28,7 @@ from sango_grouping.dbscan import dbscan
 from sango_grouping.groups import groups_from_labels
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.config import SimConfig
+from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
 
 from .errors import PolicyError
@@ -47,10 +49,9 @@ class Plan:
     actions: tuple[int, ...]
 
 
-def _lattice(world: SangoWorld) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def _lattice(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Lattice nodes reachable in principle (every point start + step * (i, j) inside the
     grid) and, per move, the neighbour index of each node (-1 where the move is blocked)."""
-    sim = world.sim
     res = sim.grid.resolution_m
     k = sim.config.agent.step_cells
     step = k * res
@@ -136,6 +137,113 @@ class _GroupZones:
         return depth, inside, before
 
 
+@dataclass
+class _Lattice:
+    """The robot's move lattice of one episode, the goal nodes and, per node, the static
+    path distance to the goal."""
+
+    nodes: NDArray[np.float64]
+    nb: NDArray[np.int64]
+    source: NDArray[np.int64]
+    at_goal: NDArray[np.bool_]
+    geodesic_m: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, sim: Simulator) -> _Lattice:
+        nodes, nb = _lattice(sim)
+        source = np.full_like(nb, -1)  # source[m, q]: the node that move m takes to q
+        for m in range(len(_MOVES)):
+            ok = np.nonzero(nb[m] >= 0)[0]
+            source[m, nb[m, ok]] = ok
+        at_goal = np.hypot(*(nodes - sim.goal_xy).T) <= sim.config.agent.goal_tolerance_m
+        geo = np.array([sim.geodesic_to_goal(p) for p in nodes])
+        return cls(nodes, nb, source, at_goal, geo)
+
+    def node_of(self, xy: NDArray[np.float64]) -> int:
+        return int(np.argmin(np.hypot(*(self.nodes - xy).T)))
+
+
+def _search(
+    lat: _Lattice,
+    start: int,
+    people_at: Callable[[int], NDArray[np.float64]],
+    horizon: int,
+    step_cost: float,
+    zones: _GroupZones | None,
+    t0_s: float,
+    dt_s: float,
+    before: NDArray[np.float64] | None = None,
+    terminal: NDArray[np.float64] | None = None,
+) -> tuple[float, tuple[int, ...]]:
+    """Least-cost king moves from ``start`` over ``horizon`` steps with people at
+    ``people_at(t)`` after step t+1 (``before``: where they are now, for the entry count; None
+    counts everyone in reach at the first step as entering, as the metrics do at an
+    episode's start). Ends at the first goal node reached, or with ``terminal`` (cost per
+    node) after the last step; (inf, ()) when neither is reachable."""
+    nodes, nb = lat.nodes, lat.nb
+    n_nodes = nodes.shape[0]
+    value = np.full(n_nodes, np.inf)
+    value[start] = 0.0
+    parent = np.full((horizon, n_nodes), -1, dtype=np.int8)
+    if before is None or len(before) == 0:
+        inside_prev = np.zeros((0, n_nodes), dtype=bool)
+    else:
+        d0 = np.hypot(
+            nodes[None, :, 0] - before[:, None, 0], nodes[None, :, 1] - before[:, None, 1]
+        )
+        inside_prev = d0 < PERSONAL_M
+    best, best_t, best_node = np.inf, -1, -1
+    last = -1
+    for t in range(horizon):
+        pos = people_at(t)
+        d = np.hypot(nodes[None, :, 0] - pos[:, None, 0], nodes[None, :, 1] - pos[:, None, 1])
+        inside = d < PERSONAL_M
+        if inside_prev.shape[0] != inside.shape[0]:
+            inside_prev = np.zeros_like(inside)
+        depth = np.maximum(0.0, 1.0 - d / PERSONAL_M).sum(axis=0) + step_cost
+        count = inside.sum(axis=0)
+        if zones is not None:
+            g_depth, g_in, g_before = zones.step(nodes, pos, t0_s + (t + 1) * dt_s)
+            depth = depth + g_depth
+        new = np.full(n_nodes, np.inf)
+        for m in range(len(_MOVES)):
+            src = np.nonzero((nb[m] >= 0) & np.isfinite(value))[0]
+            dst = nb[m, src]
+            entries = count[dst] - (inside[:, dst] & inside_prev[:, src]).sum(axis=0)
+            if zones is not None:
+                entries = entries + GROUP_WEIGHT * (
+                    g_in[:, dst].sum(axis=0) - (g_in[:, dst] & g_before[:, src]).sum(axis=0)
+                )
+            cand = value[src] + depth[dst] + entries
+            better = cand < new[dst]  # each move maps nodes one to one: no clashes
+            new[dst[better]] = cand[better]
+            parent[t, dst[better]] = m
+        reach = np.nonzero(lat.at_goal & np.isfinite(new))[0]
+        if len(reach) and new[reach].min() < best:
+            k = reach[np.argmin(new[reach])]
+            best, best_t, best_node = float(new[k]), t, int(k)
+        new[lat.at_goal] = np.inf  # the episode ends on reaching the goal
+        value, inside_prev, last = new, inside, t
+        if not np.isfinite(value).any() or (terminal is None and value.min() >= best):
+            break  # costs are >= 0: no later arrival can beat the best one
+    if terminal is not None and last == horizon - 1:
+        total = value + terminal
+        k = int(np.argmin(total))
+        if total[k] < best:
+            best, best_t, best_node = float(total[k]), last, k
+    if best_t < 0:
+        return float("inf"), ()
+    actions = []
+    node = best_node
+    for t in range(best_t, -1, -1):
+        m = int(parent[t, node])
+        actions.append(_MOVES[m])
+        node = int(lat.source[m, node])
+    if node != start:
+        raise AssertionError("clairvoyant plan: backtracking did not end at the start")
+    return best, tuple(reversed(actions))
+
+
 def plan(
     sim_cfg: SimConfig,
     seed: int,
@@ -159,62 +267,65 @@ def plan(
     sim = world.sim
     tau = sim_cfg.tau if deadline is None else min(deadline, sim_cfg.tau)
     sim.reset(seed)
-    nodes, nb = _lattice(world)
-    at_goal = np.hypot(*(nodes - sim.goal_xy).T) <= sim_cfg.agent.goal_tolerance_m
-    n_nodes = nodes.shape[0]
-    start = int(np.argmin(np.hypot(*(nodes - sim.agent_xy).T)))
-    zones = _GroupZones(grouping or GroupingConfig()) if groups else None
-    value = np.full(n_nodes, np.inf)
-    value[start] = 0.0
-    parent = np.full((tau, n_nodes), -1, dtype=np.int8)
-    inside_prev = np.zeros((sim.crowd.n, n_nodes), dtype=bool)
-    best, best_t, best_node = np.inf, -1, -1
-    for t in range(tau):
+    lat = _Lattice.of(sim)
+
+    def people_at(t: int) -> NDArray[np.float64]:
         sim.step(STAY)  # people move as they would whatever the robot did
-        pos = sim.crowd.pos
-        d = np.hypot(nodes[None, :, 0] - pos[:, None, 0], nodes[None, :, 1] - pos[:, None, 1])
-        inside = d < PERSONAL_M
-        depth = np.maximum(0.0, 1.0 - d / PERSONAL_M).sum(axis=0) + step_cost
-        count = inside.sum(axis=0)
+        return sim.crowd.pos
+
+    zones = _GroupZones(grouping or GroupingConfig()) if groups else None
+    cost, actions = _search(
+        lat, lat.node_of(sim.agent_xy), people_at, tau, step_cost, zones, 0.0, sim_cfg.dt_s
+    )
+    return Plan(seed, cost, len(actions), actions)
+
+
+class PredictiveAgent:
+    """A deployable planner (no foresight): each step it predicts the people in view at
+    constant velocity for ``horizon`` steps and takes the first move of the least-cost path
+    (personal-zone discomfort, ``step_cost`` per step, with ``groups`` the group zones of the
+    predicted clusters; beyond the horizon, ``step_cost`` per remaining step of the static
+    path to the goal)."""
+
+    name = "predictive"
+
+    def __init__(self, horizon: int = 8, step_cost: float = 0.25, groups: bool = False) -> None:
+        self.horizon, self.step_cost, self.groups = horizon, step_cost, groups
+        self._lat: _Lattice | None = None
+
+    def reset(self, sim: Simulator) -> None:
+        self._lat = None
+
+    def act(self, sim: Simulator, groups: object = None) -> int:
+        if self._lat is None:
+            self._lat = _Lattice.of(sim)
+            step_m = sim.config.agent.step_cells * sim.grid.resolution_m
+            self._terminal = self.step_cost * self._lat.geodesic_m / step_m
+        lat = self._lat
+        view = sim.last_info.in_view if sim.last_info is not None else np.arange(sim.crowd.n)
+        pos = sim.crowd.pos[view].copy()
+        vel = sim.crowd.vel[view].copy()
+        dt = sim.config.dt_s
+        zones = _GroupZones(GroupingConfig()) if self.groups else None
         if zones is not None:
-            g_depth, g_in, g_before = zones.step(nodes, pos, sim.t * sim_cfg.dt_s)
-            depth = depth + g_depth
-        new = np.full(n_nodes, np.inf)
-        for m in range(len(_MOVES)):
-            src = np.nonzero((nb[m] >= 0) & np.isfinite(value))[0]
-            dst = nb[m, src]
-            entries = count[dst] - (inside[:, dst] & inside_prev[:, src]).sum(axis=0)
-            if zones is not None:
-                entries = entries + GROUP_WEIGHT * (
-                    g_in[:, dst].sum(axis=0) - (g_in[:, dst] & g_before[:, src]).sum(axis=0)
-                )
-            cand = value[src] + depth[dst] + entries
-            better = cand < new[dst]  # each move maps nodes one to one: no clashes
-            new[dst[better]] = cand[better]
-            parent[t, dst[better]] = m
-        reach = np.nonzero(at_goal & np.isfinite(new))[0]
-        if len(reach) and new[reach].min() < best:
-            k = reach[np.argmin(new[reach])]
-            best, best_t, best_node = float(new[k]), t, int(k)
-        new[at_goal] = np.inf  # the episode ends on reaching the goal
-        value, inside_prev = new, inside
-        if not np.isfinite(value).any() or value.min() >= best:
-            break  # costs are >= 0: no later arrival can beat the best one
-    if best_t < 0:
-        return Plan(seed, float("inf"), 0, ())
-    source = np.full_like(nb, -1)  # source[m, q]: the node that move m takes to q
-    for m in range(len(_MOVES)):
-        ok = np.nonzero(nb[m] >= 0)[0]
-        source[m, nb[m, ok]] = ok
-    actions = []
-    node = best_node
-    for t in range(best_t, -1, -1):
-        m = int(parent[t, node])
-        actions.append(_MOVES[m])
-        node = int(source[m, node])
-    if node != start:
-        raise AssertionError("clairvoyant plan: backtracking did not end at the start")
-    return Plan(seed, best, best_t + 1, tuple(reversed(actions)))
+            zones.step(lat.nodes, pos, 0.0)  # the clusters now, for the entry count
+
+        def people_at(t: int) -> NDArray[np.float64]:
+            return pos + vel * ((t + 1) * dt)
+
+        _, actions = _search(
+            lat,
+            lat.node_of(sim.agent_xy),
+            people_at,
+            self.horizon,
+            self.step_cost,
+            zones,
+            0.0,
+            dt,
+            before=pos,
+            terminal=self._terminal,
+        )
+        return actions[0] if actions else STAY
 
 
 class ReplayAgent:

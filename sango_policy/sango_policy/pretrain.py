@@ -29,19 +29,27 @@ def collect_demos(
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
     """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios.
 
-    ``demonstrator``: ``waypoint`` (:class:`WaypointAgent`) or ``clairvoyant``
-    (:func:`~sango_policy.oracle.plan`, which knows the people's future: the least
-    personal-zone discomfort plus ``step_cost`` per step, and with ``grouping`` the group-zone
-    discomfort too, so each agent is shown what its own reward asks for)."""
+    ``demonstrator``: ``waypoint`` (:class:`WaypointAgent`); ``predictive``
+    (:class:`~sango_policy.oracle.PredictiveAgent`: plans around the people in view
+    predicted at constant velocity); or ``clairvoyant`` (:func:`~sango_policy.oracle.plan`,
+    which knows the people's future). The last two minimise personal-zone discomfort plus
+    ``step_cost`` per step and, with ``grouping``, group-zone discomfort too, so each agent
+    is shown what its own reward asks for."""
     from .env import scenario_config_with
-    from .oracle import plan
+    from .oracle import PredictiveAgent, plan
 
-    if demonstrator not in ("waypoint", "clairvoyant"):
-        raise ValueError(f"demonstrator must be waypoint or clairvoyant, got {demonstrator!r}")
+    if demonstrator not in ("waypoint", "predictive", "clairvoyant"):
+        raise ValueError(
+            f"demonstrator must be waypoint, predictive or clairvoyant, got {demonstrator!r}"
+        )
     rng = np.random.default_rng(seed)
     cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
     worlds = [SangoWorld(c, WorldConfig(grouping=grouping), seed) for c in cfgs]
-    agent = WaypointAgent()
+    agent: Any = (
+        PredictiveAgent(step_cost=step_cost, groups=grouping)
+        if demonstrator == "predictive"
+        else WaypointAgent()
+    )
     obs_rows: list[dict[str, NDArray[np.float32]]] = []
     actions: list[int] = []
     while len(actions) < n_steps:
@@ -53,8 +61,9 @@ def collect_demos(
             if not script:
                 continue  # the goal cannot be reached within the horizon
         obs = world.reset(ep_seed)
+        agent.reset(world.sim)
         for t in range(world.sim.config.tau):
-            a = agent.act(world.sim) if script is None else script[t]
+            a = agent.act(world.sim, world.groups) if script is None else script[t]
             obs_rows.append(obs)
             actions.append(a)
             info, _ = world.step(a)

@@ -52,12 +52,13 @@ class TrainConfig:
     bc_epochs: int = param(8, "behaviour-cloning epochs over the demonstrations", low=1)
     bc_demonstrator: str = param(
         "waypoint",
-        "who the warm start imitates: the waypoint baseline, or the clairvoyant planner "
-        "(sango_policy.oracle), which knows the people's future",
-        choices=("waypoint", "clairvoyant"),
+        "who the warm start imitates: the waypoint baseline, the predictive planner "
+        "(constant-velocity people) or the clairvoyant one (knows the people's future); "
+        "both planners are in sango_policy.oracle",
+        choices=("waypoint", "predictive", "clairvoyant"),
     )
     bc_step_cost: float = param(
-        0.25, "clairvoyant demonstrator: discomfort units one step costs it", low=0.0
+        0.25, "planner demonstrators: discomfort units one step costs them", low=0.0
     )
 
     def __post_init__(self) -> None:

@@ -182,3 +182,24 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
 def test_bench_rejects_bad_counts(args, name) -> None:
     r = sango("bench", *args)
     assert r.returncode == 2 and name in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(
+    "flags, label", [((), "predictive (groups)"), (("--no-grouping",), "predictive")]
+)
+def test_eval_predictive_planner(tmp_path, flags, label) -> None:
+    out = tmp_path / "p.json"
+    r = sango(
+        "eval",
+        "--scenario",
+        "env-2",
+        "--episodes",
+        "1",
+        "--policy",
+        "predictive",
+        *flags,
+        "--json",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    assert json.loads(out.read_text())["policy"] == label

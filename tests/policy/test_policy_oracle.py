@@ -10,7 +10,7 @@ from sango_grouping.groups import distance_to_hull
 from sango_policy.agents.baselines import GreedyAgent, WaypointAgent
 from sango_policy.episode import run_episode
 from sango_policy.errors import PolicyError
-from sango_policy.oracle import _hull_distance, plan, replay
+from sango_policy.oracle import PredictiveAgent, _hull_distance, plan, replay
 from sango_policy.pretrain import collect_demos
 from sango_policy.world import SangoWorld, WorldConfig
 from sango_sim.scenarios import get_scenario
@@ -98,3 +98,26 @@ def test_clairvoyant_demonstrations_are_goal_reaching_king_moves() -> None:
     obs, act = collect_demos(("env-2",), True, 120, 0, demonstrator="clairvoyant")
     assert len(act) == 120 and set(act.tolist()) <= set(range(9))
     assert {"agent", "groups"} <= set(obs) and len(obs["agent"]) == 120
+
+
+def _run_predictive(cfg, seed, groups):
+    world = SangoWorld(cfg, WorldConfig(grouping=True), seed=seed)
+    return run_episode(world, PredictiveAgent(groups=groups), seed=seed)
+
+
+def test_predictive_planner_reaches_the_goal_and_group_awareness_keeps_out_of_groups() -> None:
+    cfg = _cfg("env-2")
+    plain = [_run_predictive(cfg, s, False) for s in range(5)]
+    aware = [_run_predictive(cfg, s, True) for s in range(5)]
+    assert sum(r.outcome == "goal" for r in plain + aware) >= 9
+    zone = [
+        sum(r.stats.discomfort - r.stats.discomfort_people for r in rs) for rs in (plain, aware)
+    ]
+    assert zone[1] < zone[0]
+    again = _run_predictive(cfg, 2, True)
+    assert again.stats.discomfort == aware[2].stats.discomfort  # deterministic
+
+
+def test_predictive_demonstrations() -> None:
+    obs, act = collect_demos(("env-1",), False, 60, 0, demonstrator="predictive")
+    assert len(act) == 60 and set(act.tolist()) <= set(range(9)) and "groups" not in obs

@@ -18,7 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--policy",
         default=None,
-        help="model path or greedy/astar/random (default: the shipped model)",
+        help="model path or greedy/astar/waypoint/predictive/random (default: the shipped model)",
     )
     p.add_argument("--no-grouping", action="store_true", help="the without-grouping agent")
     p.add_argument("--json", default=None, help="write the result JSON here")

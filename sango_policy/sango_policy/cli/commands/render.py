@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--policy",
         default=None,
-        help="model path, or random/greedy/astar (default: shipped model, else random)",
+        help="model path or random/greedy/astar/waypoint/predictive (default: shipped model)",
     )
     p.add_argument("--no-grouping", action="store_true", help="use the without-grouping model")
     p.add_argument("--seed", type=int, default=0)

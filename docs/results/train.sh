@@ -29,3 +29,23 @@ printf 'sim:\n  people:\n    react_to_robot: true\n' > runs/react.yaml
 .venv/bin/sango train --scenario "$MIX" --no-grouping --steps "$STEPS" --seed 0 --config runs/react.yaml --out runs/react-nogrouping
 cp runs/react-grouping/model.zip docs/results/react/react-trained-grouping.zip
 cp runs/react-nogrouping/model.zip docs/results/react/react-trained-nogrouping.zip
+# Warm starts from planners (docs/RESULTS.md, "PPO from planner demonstrations"): the
+# clairvoyant and the predictive demonstrator (sango_policy/oracle.py), each with the paper's
+# reward and with a stronger one (gamma 0.99, person_scale -100, group_exp 5).
+STRONG='gamma: 0.99\nenv_processes: 1\nreward:\n  person_scale: -100.0\n  group_exp: 5.0\n'
+printf 'bc_demonstrator: clairvoyant\nenv_processes: 1\n' > runs/clairvoyant.yaml
+printf "bc_demonstrator: clairvoyant\n$STRONG" > runs/cv-strong.yaml
+printf 'bc_demonstrator: predictive\nenv_processes: 1\n' > runs/pred.yaml
+printf "bc_demonstrator: predictive\n$STRONG" > runs/pred-strong.yaml
+for v in cv:clairvoyant cvs:cv-strong pred:pred pred-strong:pred-strong; do
+  name="${v%%:*}"; cfg="${v##*:}"
+  .venv/bin/sango train --scenario "$MIX" --steps "$STEPS" --seed 0 --config "runs/$cfg.yaml" --out "runs/$name-grouping"
+  .venv/bin/sango train --scenario "$MIX" --no-grouping --steps "$STEPS" --seed 0 --config "runs/$cfg.yaml" --out "runs/$name-nogrouping"
+done
+mkdir -p docs/results/planner
+for name in cv cvs pred pred-strong; do
+  for g in grouping nogrouping; do
+    cp "runs/$name-$g/model.zip" "docs/results/planner/$name-$g.zip"
+    cp "runs/$name-$g/bc_model.zip" "docs/results/planner/$name-$g-bc.zip"
+  done
+done

@@ -1,18 +1,22 @@
-"""A clairvoyant lower bound on personal-zone discomfort, by dynamic programming.
+"""Two planners over the robot's move lattice: a clairvoyant one and a predictive one.
 
-When people do not see the robot (``people.react_to_robot`` false, the default and the
-paper's setting), their trajectories do not depend on what the robot does. So one episode's
-people can be simulated ahead with the robot standing still, and the robot's best reply to
-them found exactly: the robot lives on the lattice of its own moves (``step_cells`` cells
-apart), and a time-expanded search over (lattice node, step) finds the sequence of king moves
-that reaches the goal with the least personal-zone discomfort, as docs/METRICS.md defines it
-(intrusion depth plus +1 per entry into a person's 1.2 m zone, summed over the steps).
+Both search (lattice node, step) pairs with dynamic programming: the robot lives on the
+lattice of its own king moves (``step_cells`` cells apart), and the cost of a step is the
+discomfort docs/METRICS.md defines (intrusion depth plus +1 per entry into a person's 1.2 m
+zone; optionally the group zones, x2) plus a cost per step.
 
-No policy that sees only the present can do better on that term, whatever it observes. The
-group-zone term is left out of the optimisation: it depends on the groups the tracker finds
-in the robot's view, which depend on the path; the replayed path's group-zone discomfort is
-measured, not bounded. :func:`replay` runs the plan through the real :class:`SangoWorld`,
-so the bound is checked against the metrics code rather than trusted.
+- :func:`plan` is clairvoyant. When people do not see the robot (``people.react_to_robot``
+  false, the default and the paper's setting) their trajectories do not depend on what the
+  robot does, so an episode's people are simulated ahead and the robot's best reply to them
+  is found exactly. With the personal zones only and no step cost, the least cost is a lower
+  bound on the personal-zone discomfort of any policy that reaches the goal, whatever it
+  observes. The group zones, when asked for, are those of DBSCAN clusters of all people, an
+  approximation of the tracker's groups (which depend on the robot's view, so on the path);
+  :func:`replay` runs a plan through the real :class:`SangoWorld` and its metrics, so what a
+  plan achieves is measured, not assumed.
+- :class:`PredictiveAgent` is deployable: each step it predicts the people in view at
+  constant velocity over a short horizon and takes the first move of the best path (receding
+  horizon), with the rest of the static path to the goal as the cost beyond the horizon.
 """
 
 from __future__ import annotations

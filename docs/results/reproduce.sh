@@ -10,6 +10,8 @@ for env in env-1 env-2 env-3; do
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy astar --json "$OUT/$env-astar.json" > /dev/null
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy greedy --json "$OUT/$env-greedy.json" > /dev/null
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy waypoint --json "$OUT/$env-waypoint.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy predictive --json "$OUT/$env-predictive.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy predictive --no-grouping --json "$OUT/$env-predictive-nogrouping.json" > /dev/null
 done
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --json "$OUT/cog-complex-sango.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --no-grouping --json "$OUT/cog-complex-nogrouping.json" > /dev/null

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from .errors import PolicyError
+from .models import models_dir
 
 COLUMNS = (
     ("success_pct", "success %"),
@@ -41,7 +42,10 @@ def results_table(paths: list[Path]) -> str:
             raise PolicyError(f"{p}: not an eval JSON ({exc})") from None
         agent = r["policy"]
         if agent.endswith(".zip"):
+            model = agent
             agent = "SANGO (PPO, grouping)" if r["grouping"] else "PPO without grouping"
+            if not (models_dir() / model).is_file():  # not a shipped model: say which
+                agent += f" [{model}]"
         m = r["metrics"]
         # Files written before a metric existed show n/a in its column.
         vals = " | ".join(f"{m[k]:.2f}" if k in m else "n/a" for k, _ in COLUMNS)

@@ -31,5 +31,5 @@ def test_rows_are_labelled_and_missing_metrics_show_na(tmp_path) -> None:
 def test_a_bad_file_is_named(tmp_path) -> None:
     bad = tmp_path / "bad.json"
     bad.write_text("{")
-    with pytest.raises(PolicyError, match="bad.json"):
+    with pytest.raises(PolicyError, match=r"bad\.json"):
         results_table([bad])

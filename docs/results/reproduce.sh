@@ -32,4 +32,6 @@ for env in env-1 env-2 env-3; do  # models trained with reacting people, evaluat
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --config "$R/people-react.yaml" --policy "$R/react-trained-nogrouping.zip" --json "$R/$env-react-trained-nogrouping.json" > /dev/null
 done
 .venv/bin/sango report "$R"/env-*.json
+bash "$OUT/planner/eval.sh" "$N"  # PPO from planner demonstrations
+.venv/bin/sango report "$OUT"/planner/env-1-*.json "$OUT"/planner/env-2-*.json "$OUT"/planner/env-3-*.json
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

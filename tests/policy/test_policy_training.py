@@ -1,4 +1,4 @@
-"""Training end to end with a tiny budget: CSV, checkpoint, resume, plots."""
+"""Training end to end with a tiny budget: CSV, checkpoint, resume, plots, env processes."""
 
 import csv
 
@@ -6,17 +6,13 @@ from sango_policy.plots import make_plots
 from sango_policy.training import TrainConfig, train
 
 
+def _tiny(**overrides) -> TrainConfig:
+    base = dict(n_envs=2, n_steps=64, batch_size=64, n_epochs=1, net_arch=(8,), bc_epochs=1)
+    return TrainConfig(**{**base, **overrides})
+
+
 def test_train_resume_and_plot(tmp_path) -> None:
-    cfg = TrainConfig(
-        n_envs=2,
-        n_steps=64,
-        batch_size=64,
-        n_epochs=1,
-        net_arch=(8,),
-        checkpoint_every=128,
-        bc_demo_steps=300,
-        bc_epochs=1,
-    )
+    cfg = _tiny(checkpoint_every=128, bc_demo_steps=300)
     out = tmp_path / "run"
     train(("cog-simple",), True, 256, 0, out, cfg, progress=False)
     assert (out / "model.zip").is_file() and (out / "checkpoint.zip").is_file()
@@ -29,3 +25,15 @@ def test_train_resume_and_plot(tmp_path) -> None:
     assert PPO.load(out / "model.zip").num_timesteps >= 512
     pngs = make_plots(tmp_path, tmp_path / "fig")
     assert all(p.stat().st_size > 0 for p in pngs)
+
+
+def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -> None:
+    logs = []
+    for procs in (1, 2):
+        out = tmp_path / f"p{procs}"
+        cfg = _tiny(env_processes=procs, bc_demo_steps=200)
+        train(("cog-simple",), True, 640, 3, out, cfg, progress=False)
+        with (out / "episodes.csv").open() as f:
+            logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])
+    assert len(logs[0]) > 5
+    assert logs[0] == logs[1]

@@ -1,15 +1,13 @@
 """The sharded vec env steps the same episodes as SB3's DummyVecEnv, reports helper errors,
 and leaves no process behind."""
 
-import csv
-
 import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sango_policy.env import SangoEnv
-from sango_policy.training import TrainConfig, train
+from sango_policy.training import TrainConfig
 from sango_policy.vec_env import ShardedVecEnv, WorkerError
 from sango_sim.errors import ConfigError
 
@@ -79,24 +77,3 @@ def test_helper_error_names_the_cause_and_the_env_stays_usable() -> None:
 def test_more_processes_than_envs_is_a_config_error() -> None:
     with pytest.raises(ConfigError, match=r"train\.env_processes"):
         TrainConfig(n_envs=2, env_processes=3)
-
-
-def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -> None:
-    logs = []
-    for procs in (1, 2):
-        cfg = TrainConfig(
-            n_envs=2,
-            env_processes=procs,
-            n_steps=64,
-            batch_size=64,
-            n_epochs=1,
-            net_arch=(8,),
-            bc_demo_steps=200,
-            bc_epochs=1,
-        )
-        out = tmp_path / f"p{procs}"
-        train(("cog-simple",), True, 640, 3, out, cfg, progress=False)
-        with (out / "episodes.csv").open() as f:
-            logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])
-    assert len(logs[0]) > 5
-    assert logs[0] == logs[1]

@@ -26,8 +26,13 @@ def collect_demos(
     sim_overrides: dict[str, Any] | None = None,
     demonstrator: str = "waypoint",
     step_cost: float = 0.25,
+    student: Any = None,
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
     """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios.
+
+    With a ``student`` (an SB3 policy), the student's own action is carried out and the
+    demonstrator only labels the states it visits (DAgger); not with ``clairvoyant``, whose
+    plans are fixed at the episode's start.
 
     ``demonstrator``: ``waypoint`` (:class:`WaypointAgent`); ``predictive``
     (:class:`~sango_policy.oracle.PredictiveAgent`: plans around the people in view
@@ -42,6 +47,8 @@ def collect_demos(
         raise ValueError(
             f"demonstrator must be waypoint, predictive or clairvoyant, got {demonstrator!r}"
         )
+    if student is not None and demonstrator == "clairvoyant":
+        raise ValueError("the clairvoyant demonstrator cannot label a student's states")
     rng = np.random.default_rng(seed)
     cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
     worlds = [SangoWorld(c, WorldConfig(grouping=grouping), seed) for c in cfgs]
@@ -66,6 +73,8 @@ def collect_demos(
             a = agent.act(world.sim, world.groups) if script is None else script[t]
             obs_rows.append(obs)
             actions.append(a)
+            if student is not None:
+                a = int(student.predict(obs, deterministic=True)[0])
             info, _ = world.step(a)
             obs = world.observe()
             if info.reached_goal or info.timeout or len(actions) >= n_steps:

@@ -34,7 +34,8 @@ class TrainConfig:
     env_processes: int = param(
         2,
         "processes that step the envs, the learner's included (1 = all in the learner's; "
-        "the envs are split evenly; the episodes are the same for any value)",
+        "the envs are split evenly, at most one process per env; the episodes are the same "
+        "for any value)",
         low=1,
     )
     n_steps: int = param(256, "rollout steps per env per update", low=8)
@@ -57,16 +58,22 @@ class TrainConfig:
         "both planners are in sango_policy.oracle",
         choices=("waypoint", "predictive", "clairvoyant"),
     )
+    bc_dagger_iters: int = param(
+        0,
+        "after cloning, rounds of DAgger: the student drives, the demonstrator labels "
+        "bc_demo_steps more states, the student is cloned again on everything",
+        low=0,
+    )
     bc_step_cost: float = param(
         0.25, "planner demonstrators: discomfort units one step costs them", low=0.0
     )
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
-        if self.env_processes > self.n_envs:
+        if self.bc_dagger_iters and self.bc_demonstrator == "clairvoyant":
             raise ConfigError(
-                f"train.env_processes must be <= train.n_envs ({self.n_envs}), "
-                f"got {self.env_processes}"
+                "train.bc_dagger_iters: the clairvoyant demonstrator cannot label the "
+                "student's states (its plans are fixed at the episode's start)"
             )
 
 
@@ -211,7 +218,7 @@ def train(
         seed,
         reward,
         sim_overrides,
-        env_processes=cfg.env_processes,
+        env_processes=min(cfg.env_processes, cfg.n_envs),
     )
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
@@ -240,14 +247,30 @@ def train(
             demonstrator=cfg.bc_demonstrator,
             step_cost=cfg.bc_step_cost,
         )
-        acc = behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)
+        acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
+        for i in range(cfg.bc_dagger_iters):
+            more_obs, more_act = collect_demos(
+                scenarios,
+                grouping,
+                cfg.bc_demo_steps,
+                seed + 1 + i,
+                sim_overrides,
+                demonstrator=cfg.bc_demonstrator,
+                step_cost=cfg.bc_step_cost,
+                student=model.policy,
+            )
+            demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
+            demo_act = np.concatenate([demo_act, more_act])
+            acc.append(behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed))
         (out / "bc.json").write_text(
             json.dumps(
                 {
                     "demonstrator": cfg.bc_demonstrator,
                     "demo_steps": len(demo_act),
                     "epochs": cfg.bc_epochs,
-                    "accuracy": acc,
+                    "dagger_iters": cfg.bc_dagger_iters,
+                    "accuracy": acc[-1],
+                    "accuracy_per_round": acc,
                 }
             )
         )

@@ -37,3 +37,22 @@ def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -
             logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])
     assert len(logs[0]) > 5
     assert logs[0] == logs[1]
+
+
+def test_dagger_rounds_add_labelled_student_states(tmp_path) -> None:
+    import json
+
+    cfg = _tiny(bc_demonstrator="predictive", bc_demo_steps=60, bc_dagger_iters=1)
+    train(("env-1",), False, 128, 0, tmp_path / "d", cfg, progress=False)
+    bc = json.loads((tmp_path / "d" / "bc.json").read_text())
+    assert bc["demo_steps"] == 120 and len(bc["accuracy_per_round"]) == 2
+    assert (tmp_path / "d" / "bc_model.zip").is_file()
+
+
+def test_dagger_needs_a_demonstrator_that_can_label_any_state() -> None:
+    import pytest
+
+    from sango_sim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="bc_dagger_iters"):
+        TrainConfig(bc_demonstrator="clairvoyant", bc_dagger_iters=1)

@@ -7,9 +7,9 @@ import pytest
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sango_policy.env import SangoEnv
+from sango_policy.errors import PolicyError
 from sango_policy.training import TrainConfig
 from sango_policy.vec_env import ShardedVecEnv, WorkerError
-from sango_sim.errors import ConfigError
 
 
 def _fns(n: int) -> list:
@@ -74,6 +74,7 @@ def test_helper_error_names_the_cause_and_the_env_stays_usable() -> None:
     assert not any(p.is_alive() for p in sh._procs)
 
 
-def test_more_processes_than_envs_is_a_config_error() -> None:
-    with pytest.raises(ConfigError, match=r"train\.env_processes"):
-        TrainConfig(n_envs=2, env_processes=3)
+def test_more_processes_than_envs_is_refused_by_the_vec_env_not_the_config() -> None:
+    TrainConfig(n_envs=1)  # the default two processes: training uses one per env at most
+    with pytest.raises(PolicyError, match=r"train\.env_processes"):
+        ShardedVecEnv(_fns(2), 3)

@@ -42,10 +42,15 @@ for v in cv:clairvoyant cvs:cv-strong pred:pred pred-strong:pred-strong; do
   .venv/bin/sango train --scenario "$MIX" --steps "$STEPS" --seed 0 --config "runs/$cfg.yaml" --out "runs/$name-grouping"
   .venv/bin/sango train --scenario "$MIX" --no-grouping --steps "$STEPS" --seed 0 --config "runs/$cfg.yaml" --out "runs/$name-nogrouping"
 done
+# DAgger: 20,000 predictive-planner demonstrations, then two rounds in which the student
+# drives and the planner labels 20,000 more states; then 150,000 PPO steps.
+printf 'bc_demonstrator: predictive\nbc_demo_steps: 20000\nbc_dagger_iters: 2\nenv_processes: 1\n' > runs/dagger.yaml
+.venv/bin/sango train --scenario "$MIX" --steps 150000 --seed 0 --config runs/dagger.yaml --out runs/dagger-grouping
+.venv/bin/sango train --scenario "$MIX" --no-grouping --steps 150000 --seed 0 --config runs/dagger.yaml --out runs/dagger-nogrouping
 mkdir -p docs/results/planner
-for name in cv cvs pred pred-strong; do
+for name in cv cvs pred pred-strong dagger; do
   for g in grouping nogrouping; do
     cp "runs/$name-$g/model.zip" "docs/results/planner/$name-$g.zip"
-    cp "runs/$name-$g/bc_model.zip" "docs/results/planner/$name-$g-bc.zip"
+    case "$name" in cv|pred|dagger) cp "runs/$name-$g/bc_model.zip" "docs/results/planner/$name-$g-bc.zip" ;; esac
   done
 done

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Evaluates the planner warm-start models (docs/RESULTS.md, "PPO from planner demonstrations").
-# Usage: bash docs/results/planner/eval.sh [EPISODES] [NAME...]   (default 100; cv cvs pred pred-strong)
+# Usage: bash docs/results/planner/eval.sh [EPISODES] [NAME...]   (default 100; cv cvs pred pred-strong dagger)
 set -euo pipefail
 N="${1:-100}"; shift || true
 P=docs/results/planner
-NAMES=("${@:-cv cvs pred pred-strong}")
+NAMES=("${@:-cv cvs pred pred-strong dagger}")
 for name in ${NAMES[@]}; do
   for env in env-1 env-2 env-3; do
     .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy "$P/$name-grouping.zip" --json "$P/$env-$name-grouping.json" > /dev/null

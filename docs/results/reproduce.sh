@@ -16,6 +16,8 @@ done
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --json "$OUT/cog-complex-sango.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --no-grouping --json "$OUT/cog-complex-nogrouping.json" > /dev/null
 .venv/bin/sango eval --scenario cog-complex --episodes "$N" --policy astar --json "$OUT/cog-complex-astar.json" > /dev/null
+.venv/bin/sango eval --scenario cog-complex --episodes "$N" --policy predictive --json "$OUT/cog-complex-predictive.json" > /dev/null
+.venv/bin/sango eval --scenario cog-complex --episodes "$N" --policy predictive --no-grouping --json "$OUT/cog-complex-predictive-nogrouping.json" > /dev/null
 A="$OUT/ablation"
 for env in env-1 env-2 env-3; do
   .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy "$A/g99-gexp5-grouping.zip" --json "$A/$env-g99-gexp5-grouping.json" > /dev/null

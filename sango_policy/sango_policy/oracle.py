@@ -267,6 +267,8 @@ def plan(
         )
     if step_cost < 0:
         raise PolicyError(f"step_cost must be >= 0, got {step_cost}")
+    if deadline is not None and deadline < 1:
+        raise PolicyError(f"deadline must be >= 1 step, got {deadline}")
     world = SangoWorld(sim_cfg, WorldConfig(grouping=False), seed=seed)
     sim = world.sim
     tau = sim_cfg.tau if deadline is None else min(deadline, sim_cfg.tau)
@@ -288,12 +290,16 @@ class PredictiveAgent:
     """A deployable planner (no foresight): each step it predicts the people in view at
     constant velocity for ``horizon`` steps and takes the first move of the least-cost path
     (personal-zone discomfort, ``step_cost`` per step, with ``groups`` the group zones of the
-    predicted clusters; beyond the horizon, ``step_cost`` per remaining step of the static
-    path to the goal)."""
+    predicted clusters; beyond the horizon, ``step_cost`` per step length of the static path
+    to the goal: a heuristic, which counts a diagonal move as sqrt(2) steps)."""
 
     name = "predictive"
 
     def __init__(self, horizon: int = 8, step_cost: float = 0.25, groups: bool = False) -> None:
+        if horizon < 1:
+            raise PolicyError(f"horizon must be >= 1 step, got {horizon}")
+        if not step_cost > 0:  # with no cost per step nothing pulls it towards the goal
+            raise PolicyError(f"step_cost must be > 0, got {step_cost}")
         self.horizon, self.step_cost, self.groups = horizon, step_cost, groups
         self._lat: _Lattice | None = None
 
@@ -304,7 +310,8 @@ class PredictiveAgent:
         if self._lat is None:
             self._lat = _Lattice.of(sim)
             step_m = sim.config.agent.step_cells * sim.grid.resolution_m
-            self._terminal = self.step_cost * self._lat.geodesic_m / step_m
+            geo = self._lat.geodesic_m
+            self._terminal = np.where(np.isfinite(geo), self.step_cost * geo / step_m, np.inf)
         lat = self._lat
         view = sim.last_info.in_view if sim.last_info is not None else np.arange(sim.crowd.n)
         pos = sim.crowd.pos[view].copy()

@@ -51,7 +51,7 @@ def _handle(venv: Any, cmd: str, data: Any) -> Any:
     """Carry out one command on a shard's ``DummyVecEnv`` (in a helper or in the learner)."""
     if cmd == "step":
         venv.step_async(data)
-        return venv.step_wait()
+        return (*venv.step_wait(), list(venv.reset_infos))
     if cmd == "reset":
         seeds, options = data
         venv._seeds, venv._options = list(seeds), list(options)
@@ -89,10 +89,9 @@ def _helper(remote: Any, parent_remote: Any, fns: list[Callable[[], Any]]) -> No
             break
         try:
             out = _handle(venv, cmd, data)
-        except Exception:
-            remote.send(("error", traceback.format_exc()))
-        else:
             remote.send(("ok", out))
+        except Exception:  # the command failed, or its result cannot be pickled
+            remote.send(("error", traceback.format_exc()))
 
 
 def _split(n: int, parts: int) -> list[range]:
@@ -120,49 +119,77 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         ctx = mp.get_context("fork")
         self._remotes: list[Any] = []
         self._procs: list[Any] = []
-        for sl in self._shards[1:]:
-            remote, child = ctx.Pipe()
-            fns = [env_fns[i] for i in sl]
-            p = ctx.Process(target=_helper, args=(child, remote, fns), daemon=True)
-            p.start()
-            child.close()
-            self._remotes.append(remote)
-            self._procs.append(p)
+        self._local: Any = None
         self._closed = False
-        self._local = DummyVecEnv([env_fns[i] for i in self._shards[0]])
-        for r in self._remotes:
-            self._reply(r)
+        try:
+            for sl in self._shards[1:]:
+                remote, child = ctx.Pipe()
+                fns = [env_fns[i] for i in sl]
+                p = ctx.Process(target=_helper, args=(child, remote, fns), daemon=True)
+                p.start()
+                child.close()
+                self._remotes.append(remote)
+                self._procs.append(p)
+            self._local = DummyVecEnv([env_fns[i] for i in self._shards[0]])
+            for r in self._remotes:
+                self._reply(r)
+        except BaseException:
+            self.close()  # no helper outlives a failed construction
+            raise
         super().__init__(n, self._local.observation_space, self._local.action_space)
         self.metadata = self._local.metadata
 
     def _reply(self, remote: Any) -> Any:
         try:
             status, payload = _recv(remote)
-        except EOFError as e:
+        except (EOFError, OSError) as e:
             raise WorkerError("an env helper process died") from e
         if status == "error":
             raise WorkerError(f"an env failed in a helper process:\n{payload}")
         return payload
 
+    def _targets(self, indices: Any) -> list[list[tuple[int, int]]]:
+        """Per shard, (position in the answer, index within the shard) of each env asked for,
+        in the order asked for; negative indices count from the end, as in DummyVecEnv."""
+        n = self.num_envs
+        if indices is None:
+            wanted = list(range(n))
+        elif isinstance(indices, int | np.integer):
+            wanted = [int(indices)]
+        else:
+            wanted = [int(i) for i in indices]
+        per: list[list[tuple[int, int]]] = [[] for _ in self._shards]
+        for pos, i in enumerate(wanted):
+            if not -n <= i < n:
+                raise IndexError(f"env index {i} out of range for {n} envs")
+            i %= n
+            k = next(k for k, sl in enumerate(self._shards) if i in sl)
+            per[k].append((pos, i - self._shards[k].start))
+        return per
+
     def _run(self, cmd: str, make: Callable[[range, list[int]], Any], indices: Any = None) -> list:
         """Send ``cmd`` to the shards holding ``indices`` (all by default), do the local
-        shard's part meanwhile, and return the shards' results in env order."""
-        wanted = self._get_indices(indices) if indices is not None else None
-        jobs = []
-        for k, sl in enumerate(self._shards):
-            local = (
-                list(range(len(sl)))
-                if wanted is None
-                else [i - sl.start for i in wanted if i in sl]
-            )
-            if local:
-                jobs.append((k, make(sl, local)))
-        for k, data in jobs:
-            if k > 0:
-                self._remotes[k - 1].send((cmd, data))
-        results: list[Any] = []
+        shard's part meanwhile; the shards' results, in shard order."""
+        jobs = [
+            (k, make(self._shards[k], [j for _, j in t]))
+            for k, t in enumerate(self._targets(indices))
+            if t
+        ]
         err: Exception | None = None
-        for k, data in jobs:  # collect every reply, so no pipe is left out of step
+        sent = []
+        for k, data in jobs:
+            if k == 0:
+                continue
+            try:
+                self._remotes[k - 1].send((cmd, data))
+                sent.append(k)
+            except (BrokenPipeError, OSError) as e:
+                err = err or WorkerError("an env helper process died")
+                err.__cause__ = e
+        results: list[Any] = []
+        for k, data in jobs:  # read every reply that was asked for: no pipe left out of step
+            if k > 0 and k not in sent:
+                continue
             try:
                 results.append(
                     _handle(self._local, cmd, data)
@@ -175,6 +202,16 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             raise err
         return results
 
+    def _per_env(self, cmd: str, make: Callable[[list[int]], Any], indices: Any) -> list[Any]:
+        """A per-env query (get_attr, env_method, ...), answered in the order asked for."""
+        targets = self._targets(indices)
+        res = self._run(cmd, lambda _, loc: make(loc), indices)
+        out: list[Any] = [None] * sum(len(t) for t in targets)
+        for t, part in zip([t for t in targets if t], res, strict=True):
+            for (pos, _), v in zip(t, part, strict=True):
+                out[pos] = v
+        return out
+
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
@@ -184,6 +221,7 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         rews = np.concatenate([x[1] for x in res])
         dones = np.concatenate([x[2] for x in res])
         infos = [i for x in res for i in x[3]]
+        self.reset_infos = [i for x in res for i in x[4]]  # auto-resets update them
         return obs, rews, dones, infos
 
     def reset(self) -> Any:
@@ -203,8 +241,7 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         return np.concatenate(parts)
 
     def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
-        res = self._run("get_attr", lambda _, loc: (attr_name, loc), indices)
-        return [v for part in res for v in part]
+        return self._per_env("get_attr", lambda loc: (attr_name, loc), indices)
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
         self._run("set_attr", lambda _, loc: (attr_name, value, loc), indices)
@@ -212,14 +249,12 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     def env_method(
         self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
     ) -> list[Any]:
-        res = self._run(
-            "env_method", lambda _, loc: (method_name, method_args, method_kwargs, loc), indices
+        return self._per_env(
+            "env_method", lambda loc: (method_name, method_args, method_kwargs, loc), indices
         )
-        return [v for part in res for v in part]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
-        res = self._run("env_is_wrapped", lambda _, loc: (wrapper_class, loc), indices)
-        return [v for part in res for v in part]
+        return self._per_env("env_is_wrapped", lambda loc: (wrapper_class, loc), indices)
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return self.env_method("render")
@@ -228,14 +263,21 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         if self._closed:
             return
         self._closed = True
-        self._local.close()
-        for r in self._remotes:
-            try:
-                r.send(("close", None))
-                _recv(r, spin_s=0.0)
-            except (BrokenPipeError, EOFError, OSError):
-                pass
-        for p in self._procs:
-            p.join(timeout=5)
-            if p.is_alive():
-                p.kill()
+        try:
+            if self._local is not None:
+                self._local.close()
+        finally:
+            for r in self._remotes:
+                try:
+                    r.send(("close", None))
+                    if r.poll(5):  # a stuck helper is killed below instead
+                        r.recv()
+                except (BrokenPipeError, EOFError, OSError):
+                    pass
+                finally:
+                    r.close()
+            for p in self._procs:
+                p.join(timeout=5)
+                if p.is_alive():
+                    p.kill()
+                    p.join(timeout=5)

@@ -121,3 +121,12 @@ def test_predictive_planner_reaches_the_goal_and_group_awareness_keeps_out_of_gr
 def test_predictive_demonstrations() -> None:
     obs, act = collect_demos(("env-1",), False, 60, 0, demonstrator="predictive")
     assert len(act) == 60 and set(act.tolist()) <= set(range(9)) and "groups" not in obs
+
+
+def test_planner_parameters_are_checked() -> None:
+    with pytest.raises(PolicyError, match="deadline"):
+        plan(_cfg(), 0, deadline=0)
+    with pytest.raises(PolicyError, match="step_cost"):
+        PredictiveAgent(step_cost=0.0)
+    with pytest.raises(PolicyError, match="horizon"):
+        PredictiveAgent(horizon=0)

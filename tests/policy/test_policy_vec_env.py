@@ -78,3 +78,68 @@ def test_more_processes_than_envs_is_refused_by_the_vec_env_not_the_config() -> 
     TrainConfig(n_envs=1)  # the default two processes: training uses one per env at most
     with pytest.raises(PolicyError, match=r"train\.env_processes"):
         ShardedVecEnv(_fns(2), 3)
+
+
+class _Counting(gym.Env):
+    """Ends every episode after 3 steps; reset_info counts the resets."""
+
+    observation_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    action_space = gym.spaces.Discrete(9)
+
+    def __init__(self, k: int = 0) -> None:
+        self.k, self.resets, self.t = k, 0, 0
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.resets, self.t = self.resets + 1, 0
+        return np.zeros(2, np.float32), {"resets": self.resets}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(2, np.float32), 0.0, self.t >= 3, False, {}
+
+
+def test_queries_answer_in_the_order_asked_and_reset_infos_follow_auto_resets() -> None:
+    fns = [lambda k=k: _Counting(k) for k in range(4)]
+    ref, sh = DummyVecEnv(fns), ShardedVecEnv(fns, 3)
+    try:
+        for idx in ([3, 0], [-1], 2, None, [1, 3, 2]):
+            assert sh.get_attr("k", idx) == ref.get_attr("k", idx)
+            assert sh.env_method("get_wrapper_attr", "k", indices=idx) == ref.env_method(
+                "get_wrapper_attr", "k", indices=idx
+            )
+        with pytest.raises(IndexError):
+            sh.get_attr("k", [4])
+        ref.reset()
+        sh.reset()
+        for _ in range(7):
+            ref.step(np.zeros(4, int))
+            sh.step(np.zeros(4, int))
+            assert sh.reset_infos == ref.reset_infos
+    finally:
+        ref.close()
+        sh.close()
+
+
+def _fails_to_build():
+    raise RuntimeError("no env for you")
+
+
+def test_a_failed_construction_leaves_no_helper_running() -> None:
+    import multiprocessing as mp
+
+    before = set(mp.active_children())
+    with pytest.raises(WorkerError, match="no env for you"):
+        ShardedVecEnv([_Explodes, _fails_to_build], 2)
+    assert not (set(mp.active_children()) - before)
+
+
+def test_a_dead_helper_is_a_worker_error_and_close_still_works() -> None:
+    sh = ShardedVecEnv([_Explodes, _Explodes, _Explodes], 3)
+    sh.reset()
+    sh._procs[0].kill()
+    sh._procs[0].join()
+    with pytest.raises(WorkerError):
+        sh.step(np.zeros(3, int))
+    sh.close()
+    assert not any(p.is_alive() for p in sh._procs)

@@ -8,9 +8,9 @@ matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
   ``SubprocVecEnv``, and the learner's process steps a shard itself instead of waiting;
 - both sides poll the pipe in a short busy loop before they block: waking a halted vCPU
   makes a blocking round trip cost 56-170 us here, a polled one 31-59 us
-  (``docs/bench/pipe_latency.py``, output in ``docs/bench/pipe-latency.txt``; an earlier
-  run of the same script gave 170-620 us blocking). A helper idle for more than ``SPIN_S``
-  blocks, so it does not burn a core through a PPO update.
+  (``docs/bench/pipe_latency.py``, output in ``docs/bench/pipe-latency.txt``; it varies from
+  run to run). A helper idle for more than ``SPIN_S`` blocks, so it does not burn a core
+  through a PPO update.
 
 Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
 so training with any number of processes gives the same episodes (tests/policy check it).

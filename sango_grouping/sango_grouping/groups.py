@@ -220,6 +220,33 @@ def distance_to_hull(xy: ArrayLike, hull: ArrayLike) -> float:
     return best
 
 
+def distances_to_hull(
+    points: NDArray[np.float64], hull: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """`distance_to_hull` of many (n, 2) `points` at once, vectorised over the points."""
+    k = hull.shape[0]
+    if k == 1:
+        return np.hypot(*(points - hull[0]).T)
+    best = np.full(points.shape[0], np.inf)
+    pos = np.zeros(points.shape[0], dtype=np.int64)
+    neg = np.zeros_like(pos)
+    area2 = 0.0
+    for i in range(k):
+        a, b = hull[i], hull[(i + 1) % k]
+        e = b - a
+        tx, ty = points[:, 0] - a[0], points[:, 1] - a[1]
+        cross = e[0] * ty - e[1] * tx
+        pos += cross >= 0
+        neg += cross <= 0
+        area2 += a[0] * b[1] - b[0] * a[1]
+        length2 = float(e @ e)
+        along = np.clip((tx * e[0] + ty * e[1]) / length2, 0.0, 1.0) if length2 > 0 else 0.0
+        best = np.minimum(best, np.hypot(tx - along * e[0], ty - along * e[1]))
+    if area2 != 0.0:
+        best[(pos == k) | (neg == k)] = 0.0
+    return best
+
+
 def _doubled_area(verts: NDArray[np.float64]) -> float:
     x, y = verts[:, 0], verts[:, 1]
     return float((x * np.roll(y, -1) - np.roll(x, -1) * y).sum())

@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 
 from sango_grouping import GroupingConfig
 from sango_grouping.dbscan import dbscan
-from sango_grouping.groups import groups_from_labels
+from sango_grouping.groups import distances_to_hull, groups_from_labels
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator
@@ -49,8 +49,11 @@ class Plan:
 
     seed: int
     cost: float
-    steps: int
     actions: tuple[int, ...]
+
+    @property
+    def steps(self) -> int:
+        return len(self.actions)
 
 
 def _lattice(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -82,31 +85,6 @@ def _lattice(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     return nodes, nb
 
 
-def _hull_distance(nodes: NDArray[np.float64], hull: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``distance_to_hull`` of every node at once (0 inside a polygon of non-zero area)."""
-    k = hull.shape[0]
-    if k == 1:
-        return np.hypot(*(nodes - hull[0]).T)
-    best = np.full(nodes.shape[0], np.inf)
-    pos = np.zeros(nodes.shape[0], dtype=np.int64)
-    neg = np.zeros_like(pos)
-    area2 = 0.0
-    for i in range(k):
-        a, b = hull[i], hull[(i + 1) % k]
-        e = b - a
-        tx, ty = nodes[:, 0] - a[0], nodes[:, 1] - a[1]
-        cross = e[0] * ty - e[1] * tx
-        pos += cross >= 0
-        neg += cross <= 0
-        area2 += a[0] * b[1] - b[0] * a[1]
-        length2 = float(e @ e)
-        along = np.clip((tx * e[0] + ty * e[1]) / length2, 0.0, 1.0) if length2 > 0 else 0.0
-        best = np.minimum(best, np.hypot(tx - along * e[0], ty - along * e[1]))
-    if area2 != 0.0:
-        best[(pos == k) | (neg == k)] = 0.0
-    return best
-
-
 class _GroupZones:
     """Per step, the group-zone cost of every lattice node: the DBSCAN clusters of all people
     (the tracker clusters those within ``vicinity_m`` of the robot; near the robot, where
@@ -119,16 +97,16 @@ class _GroupZones:
         self.prev_inside = np.zeros((0, 0), dtype=bool)
 
     def step(
-        self, nodes: NDArray[np.float64], pos: NDArray[np.float64], t_s: float
+        self, nodes: NDArray[np.float64], pos: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_]]:
         """(depth per node, inside (groups, nodes), the matching zone one step before)."""
         labels, core = dbscan(pos, self.cfg.eps_m, self.cfg.min_samples)
-        groups = groups_from_labels(pos, labels, core, np.arange(len(pos)), t_s)
+        groups = groups_from_labels(pos, labels, core, np.arange(len(pos)), 0.0)
         n = nodes.shape[0]
         if not groups:
             self.prev_members, self.prev_inside = [], np.zeros((0, n), dtype=bool)
             return np.zeros(n), np.zeros((0, n), dtype=bool), np.zeros((0, n), dtype=bool)
-        g = np.stack([_hull_distance(nodes, np.asarray(gr.hull)) for gr in groups])
+        g = np.stack([distances_to_hull(nodes, np.asarray(gr.hull)) for gr in groups])
         inside = g < GROUP_ZONE_M
         depth = GROUP_WEIGHT * np.maximum(0.0, 1.0 - g / GROUP_ZONE_M).sum(axis=0)
         before = np.zeros_like(inside)
@@ -174,8 +152,6 @@ def _search(
     horizon: int,
     step_cost: float,
     zones: _GroupZones | None,
-    t0_s: float,
-    dt_s: float,
     before: NDArray[np.float64] | None = None,
     terminal: NDArray[np.float64] | None = None,
 ) -> tuple[float, tuple[int, ...]]:
@@ -189,9 +165,8 @@ def _search(
     value = np.full(n_nodes, np.inf)
     value[start] = 0.0
     parent = np.full((horizon, n_nodes), -1, dtype=np.int8)
-    if before is None or len(before) == 0:
-        inside_prev = np.zeros((0, n_nodes), dtype=bool)
-    else:
+    inside_prev = None  # before the first step: nobody in reach, unless ``before`` says
+    if before is not None:
         d0 = np.hypot(
             nodes[None, :, 0] - before[:, None, 0], nodes[None, :, 1] - before[:, None, 1]
         )
@@ -202,12 +177,12 @@ def _search(
         pos = people_at(t)
         d = np.hypot(nodes[None, :, 0] - pos[:, None, 0], nodes[None, :, 1] - pos[:, None, 1])
         inside = d < PERSONAL_M
-        if inside_prev.shape[0] != inside.shape[0]:
+        if inside_prev is None:
             inside_prev = np.zeros_like(inside)
         depth = np.maximum(0.0, 1.0 - d / PERSONAL_M).sum(axis=0) + step_cost
         count = inside.sum(axis=0)
         if zones is not None:
-            g_depth, g_in, g_before = zones.step(nodes, pos, t0_s + (t + 1) * dt_s)
+            g_depth, g_in, g_before = zones.step(nodes, pos)
             depth = depth + g_depth
         new = np.full(n_nodes, np.inf)
         for m in range(len(_MOVES)):
@@ -269,8 +244,7 @@ def plan(
         raise PolicyError(f"step_cost must be >= 0, got {step_cost}")
     if deadline is not None and deadline < 1:
         raise PolicyError(f"deadline must be >= 1 step, got {deadline}")
-    world = SangoWorld(sim_cfg, WorldConfig(grouping=False), seed=seed)
-    sim = world.sim
+    sim = Simulator(sim_cfg, seed=seed)
     tau = sim_cfg.tau if deadline is None else min(deadline, sim_cfg.tau)
     sim.reset(seed)
     lat = _Lattice.of(sim)
@@ -280,10 +254,8 @@ def plan(
         return sim.crowd.pos
 
     zones = _GroupZones(grouping or GroupingConfig()) if groups else None
-    cost, actions = _search(
-        lat, lat.node_of(sim.agent_xy), people_at, tau, step_cost, zones, 0.0, sim_cfg.dt_s
-    )
-    return Plan(seed, cost, len(actions), actions)
+    cost, actions = _search(lat, lat.node_of(sim.agent_xy), people_at, tau, step_cost, zones)
+    return Plan(seed, cost, actions)
 
 
 class PredictiveAgent:
@@ -319,7 +291,7 @@ class PredictiveAgent:
         dt = sim.config.dt_s
         zones = _GroupZones(GroupingConfig()) if self.groups else None
         if zones is not None:
-            zones.step(lat.nodes, pos, 0.0)  # the clusters now, for the entry count
+            zones.step(lat.nodes, pos)  # the clusters now, for the entry count
 
         def people_at(t: int) -> NDArray[np.float64]:
             return pos + vel * ((t + 1) * dt)
@@ -331,8 +303,6 @@ class PredictiveAgent:
             self.horizon,
             self.step_cost,
             zones,
-            0.0,
-            dt,
             before=pos,
             terminal=self._terminal,
         )

@@ -12,6 +12,7 @@ from sango_grouping.groups import (
     Group,
     convex_hull,
     distance_to_hull,
+    distances_to_hull,
     groups_from_labels,
     point_in_group_space,
 )
@@ -196,3 +197,15 @@ def test_group_is_frozen_with_read_only_hull_and_compares_without_it():
 def test_group_rejects_bad_hull_shape():
     with pytest.raises(GroupingError, match="hull"):
         make_group([[0.0, 0.0, 0.0]])
+
+
+def test_vectorised_hull_distance_matches_the_scalar_one() -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-4, 4, (300, 2))
+    for k in (1, 2, 3, 5):
+        hull = rng.uniform(-2, 2, (k, 2))
+        if k >= 3:  # a convex polygon in counter-clockwise order
+            c = hull.mean(axis=0)
+            hull = hull[np.argsort(np.arctan2(*(hull - c).T[::-1]))]
+        want = np.array([distance_to_hull(p, hull) for p in pts])
+        np.testing.assert_allclose(distances_to_hull(pts, hull), want, atol=1e-12)

@@ -6,11 +6,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sango_grouping.groups import distance_to_hull
 from sango_policy.agents.baselines import GreedyAgent, WaypointAgent
 from sango_policy.episode import run_episode
 from sango_policy.errors import PolicyError
-from sango_policy.oracle import PredictiveAgent, _hull_distance, plan, replay
+from sango_policy.oracle import PredictiveAgent, plan, replay
 from sango_policy.pretrain import collect_demos
 from sango_policy.world import SangoWorld, WorldConfig
 from sango_sim.scenarios import get_scenario
@@ -80,18 +79,6 @@ def test_people_who_react_are_refused() -> None:
     cfg = dataclasses.replace(cfg, people=dataclasses.replace(cfg.people, react_to_robot=True))
     with pytest.raises(PolicyError, match="react_to_robot"):
         plan(cfg, 0)
-
-
-def test_vectorised_hull_distance_matches_the_grouping_module() -> None:
-    rng = np.random.default_rng(3)
-    pts = rng.uniform(-4, 4, (300, 2))
-    for k in (1, 2, 3, 5):
-        hull = rng.uniform(-2, 2, (k, 2))
-        if k >= 3:  # a convex polygon in counter-clockwise order
-            c = hull.mean(axis=0)
-            hull = hull[np.argsort(np.arctan2(*(hull - c).T[::-1]))]
-        want = np.array([distance_to_hull(p, hull) for p in pts])
-        np.testing.assert_allclose(_hull_distance(pts, hull), want, atol=1e-12)
 
 
 def test_clairvoyant_demonstrations_are_goal_reaching_king_moves() -> None:

@@ -70,6 +70,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
+        if self.bc_demonstrator == "predictive" and not self.bc_step_cost > 0:
+            raise ConfigError(
+                "train.bc_step_cost must be > 0 for the predictive demonstrator (with no cost "
+                f"per step nothing pulls it towards the goal), got {self.bc_step_cost}"
+            )
         if self.bc_dagger_iters and self.bc_demonstrator == "clairvoyant":
             raise ConfigError(
                 "train.bc_dagger_iters: the clairvoyant demonstrator cannot label the "

@@ -167,12 +167,17 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             per[k].append((pos, i - self._shards[k].start))
         return per
 
-    def _run(self, cmd: str, make: Callable[[range, list[int]], Any], indices: Any = None) -> list:
-        """Send ``cmd`` to the shards holding ``indices`` (all by default), do the local
-        shard's part meanwhile; the shards' results, in shard order."""
+    def _run(
+        self,
+        cmd: str,
+        make: Callable[[range, list[int]], Any],
+        targets: list[list[tuple[int, int]]] | None = None,
+    ) -> list:
+        """Send ``cmd`` to the shards holding ``targets`` (:meth:`_targets`; all envs by
+        default), do the local shard's part meanwhile; the shards' results, in shard order."""
         jobs = [
             (k, make(self._shards[k], [j for _, j in t]))
-            for k, t in enumerate(self._targets(indices))
+            for k, t in enumerate(targets or self._targets(None))
             if t
         ]
         err: Exception | None = None
@@ -184,8 +189,9 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 self._remotes[k - 1].send((cmd, data))
                 sent.append(k)
             except (BrokenPipeError, OSError) as e:
-                err = err or WorkerError("an env helper process died")
-                err.__cause__ = e
+                if err is None:
+                    err = WorkerError("an env helper process died")
+                    err.__cause__ = e
         results: list[Any] = []
         for k, data in jobs:  # read every reply that was asked for: no pipe left out of step
             if k > 0 and k not in sent:
@@ -205,7 +211,7 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     def _per_env(self, cmd: str, make: Callable[[list[int]], Any], indices: Any) -> list[Any]:
         """A per-env query (get_attr, env_method, ...), answered in the order asked for."""
         targets = self._targets(indices)
-        res = self._run(cmd, lambda _, loc: make(loc), indices)
+        res = self._run(cmd, lambda _, loc: make(loc), targets)
         out: list[Any] = [None] * sum(len(t) for t in targets)
         for t, part in zip([t for t in targets if t], res, strict=True):
             for (pos, _), v in zip(t, part, strict=True):
@@ -244,7 +250,7 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         return self._per_env("get_attr", lambda loc: (attr_name, loc), indices)
 
     def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
-        self._run("set_attr", lambda _, loc: (attr_name, value, loc), indices)
+        self._run("set_attr", lambda _, loc: (attr_name, value, loc), self._targets(indices))
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any

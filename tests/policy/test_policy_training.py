@@ -56,3 +56,12 @@ def test_dagger_needs_a_demonstrator_that_can_label_any_state() -> None:
 
     with pytest.raises(ConfigError, match="bc_dagger_iters"):
         TrainConfig(bc_demonstrator="clairvoyant", bc_dagger_iters=1)
+
+
+def test_the_predictive_demonstrator_needs_a_step_cost() -> None:
+    import pytest
+
+    from sango_sim.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="bc_step_cost"):
+        TrainConfig(bc_demonstrator="predictive", bc_step_cost=0.0)

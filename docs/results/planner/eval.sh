@@ -4,8 +4,8 @@
 set -euo pipefail
 N="${1:-100}"; shift || true
 P=docs/results/planner
-NAMES=("${@:-cv cvs pred pred-strong dagger}")
-for name in ${NAMES[@]}; do
+[ "$#" -gt 0 ] || set -- cv cvs pred pred-strong dagger
+for name in "$@"; do
   for env in env-1 env-2 env-3; do
     .venv/bin/sango eval --scenario "$env" --episodes "$N" --policy "$P/$name-grouping.zip" --json "$P/$env-$name-grouping.json" > /dev/null
     .venv/bin/sango eval --scenario "$env" --episodes "$N" --no-grouping --policy "$P/$name-nogrouping.zip" --json "$P/$env-$name-nogrouping.json" > /dev/null

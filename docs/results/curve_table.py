@@ -1,4 +1,5 @@
-"""Training curves as a table: per bin of env steps, mean discomfort, success and episode length.
+"""Training curves as a table: per bin of env steps, mean discomfort, success, episode length
+and return (of the reward that run trained on).
 
 Usage: .venv/bin/python docs/results/curve_table.py [--bin 50000] RUN_DIR [RUN_DIR ...]
 (each RUN_DIR holds the episodes.csv that `sango train` writes).
@@ -20,8 +21,8 @@ def main() -> int:
     if args.bin < 1:
         print(f"error: --bin must be >= 1, got {args.bin}", file=sys.stderr)
         return 2
-    print("| run | steps | episodes | discomfort | success % | episode steps |")
-    print("|---|---|---|---|---|---|")
+    print("| run | steps | episodes | discomfort | success % | episode steps | return |")
+    print("|---|---|---|---|---|---|---|")
     for run in args.runs:
         path = run / "episodes.csv"
         if not path.is_file():
@@ -37,8 +38,12 @@ def main() -> int:
             disc = sum(float(r["discomfort"]) for r in rows) / n
             succ = 100.0 * sum(int(r["success"]) for r in rows) / n
             length = sum(int(r["steps"]) for r in rows) / n
+            ret = sum(float(r["return"]) for r in rows) / n
             span = f"{b * args.bin // 1000}k-{(b + 1) * args.bin // 1000}k"
-            print(f"| {run.name} | {span} | {n} | {disc:.1f} | {succ:.0f} | {length:.1f} |")
+            print(
+                f"| {run.name} | {span} | {n} | {disc:.1f} | {succ:.0f} | {length:.1f} "
+                f"| {ret:.0f} |"
+            )
     return 0
 
 

@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sango_grouping.config import GroupingError
+from sango_grouping.kernels import cluster_geometry
 
 ON_EDGE_TOLERANCE_M = 1e-9
 """Slack for `point_in_group_space`, so a point on the hull boundary counts as inside despite
@@ -126,47 +127,36 @@ def groups_from_labels(
             "positions_xy, labels, core_mask and person_ids must have the same length, got "
             f"{xy.shape[0]}, {lab.shape[0]}, {core.shape[0]}, {ids.shape[0]}"
         )
-    clustered = np.flatnonzero(lab >= 0)
-    if clustered.size == 0:
+    if not (lab >= 0).any():
         return []
-    # Rows of each cluster, in ascending person id within a cluster.
-    rows = clustered[np.lexsort((ids[clustered], lab[clustered]))]
-    sorted_labels = lab[rows].tolist()
-    # Block boundaries in plain Python: a step has a handful of clusters of a few people.
-    cuts = [k for k in range(1, len(rows)) if sorted_labels[k] != sorted_labels[k - 1]]
-    groups = []
-    for a, b in zip([0, *cuts], [*cuts, len(rows)]):
-        block = rows[a:b]
-        groups.append(_group_of(sorted_labels[a], xy[block], ids[block], core[block], t_s))
-    return groups
-
-
-def _group_of(
-    label: int,
-    xy: NDArray[np.float64],
-    ids: NDArray[np.int64],
-    core: NDArray[np.bool_],
-    t_s: float,
-) -> Group:
-    hull = convex_hull(xy)
-    if hull.shape[0] == 1:
-        # Coincident members: avoid the rounding of a mean of equal numbers.
-        centre = hull[0]
-        radius = 0.0
-    else:
-        centre = xy.mean(axis=0)
-        radius = float(np.hypot(*(xy - centre).T).max())
-    return Group(
-        id=label,
-        members=tuple(int(i) for i in ids),
-        core=tuple(int(i) for i in ids[core]),
-        boundary=tuple(int(i) for i in ids[~core]),
-        centroid=(float(centre[0]), float(centre[1])),
-        radius_m=radius,
-        hull=hull,
-        last_seen_s=float(t_s),
-        visible=True,
+    rows, starts, centroid, radius, hull_xy, hull_starts = cluster_geometry(
+        np.ascontiguousarray(xy), lab, ids
     )
+    hull_xy.setflags(write=False)  # every group's hull is a read-only view of this
+    row_list = rows.tolist()
+    id_list = ids.tolist()
+    core_list = core.tolist()
+    label_list = lab.tolist()
+    centre = centroid.tolist()
+    radii = radius.tolist()
+    t = float(t_s)
+    groups = []
+    for c, (a, b) in enumerate(zip(starts[:-1].tolist(), starts[1:].tolist())):
+        block = row_list[a:b]
+        groups.append(
+            Group(
+                id=label_list[block[0]],
+                members=tuple(id_list[r] for r in block),
+                core=tuple(id_list[r] for r in block if core_list[r]),
+                boundary=tuple(id_list[r] for r in block if not core_list[r]),
+                centroid=(centre[c][0], centre[c][1]),
+                radius_m=radii[c],
+                hull=hull_xy[hull_starts[c] : hull_starts[c + 1]],
+                last_seen_s=t,
+                visible=True,
+            )
+        )
+    return groups
 
 
 def point_in_group_space(xy: ArrayLike, group: Group, margin_m: float = 0.0) -> bool:

@@ -247,6 +247,23 @@ def sfm_velocities(
 
 
 @njit(cache=True, nogil=True)
+def arrived(
+    pos: np.ndarray, destinations: np.ndarray, dest_k: np.ndarray, moving: np.ndarray, r: float
+) -> np.ndarray:
+    """The people of ``moving`` (in its order) strictly within ``r`` of their destination."""
+    out = np.empty(moving.shape[0], dtype=np.int64)
+    k = 0
+    r2 = r * r
+    for i in moving:
+        dx = pos[i, 0] - destinations[dest_k[i], 0]
+        dy = pos[i, 1] - destinations[dest_k[i], 1]
+        if dx * dx + dy * dy < r2:
+            out[k] = i
+            k += 1
+    return out[:k]
+
+
+@njit(cache=True, nogil=True)
 def move_people(
     pos: np.ndarray,
     vel: np.ndarray,

@@ -170,6 +170,67 @@ def test_groups_from_labels_orders_by_label_and_members_by_id():
     assert groups[1].centroid == (5.0, 5.5)
 
 
+def reference_groups(xy, labels, core, ids, t_s):
+    """The per-cluster numpy construction the compiled kernel replaced."""
+    out = []
+    for label in sorted(set(labels.tolist()) - {-1}):
+        rows = np.flatnonzero(labels == label)
+        rows = rows[np.argsort(ids[rows], kind="stable")]
+        pts = xy[rows]
+        hull = convex_hull(pts)
+        if hull.shape[0] == 1:
+            centre, radius = hull[0], 0.0
+        else:
+            centre = pts.mean(axis=0)
+            radius = float(np.hypot(*(pts - centre).T).max())
+        out.append(
+            (
+                label,
+                tuple(ids[rows].tolist()),
+                tuple(ids[rows][core[rows]].tolist()),
+                (float(centre[0]), float(centre[1])),
+                radius,
+                hull,
+                t_s,
+            )
+        )
+    return out
+
+
+coords = st.integers(-40, 40).map(lambda v: v / 8)  # a coarse lattice: duplicates and ties
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(coords, coords, st.integers(-1, 3), st.booleans()), min_size=0, max_size=25
+    ),
+    st.randoms(use_true_random=False),
+)
+def test_groups_from_labels_matches_the_numpy_reference_exactly(rows, rnd):
+    """Hull, centroid and radius are bit-identical to the numpy construction, also with
+    duplicates, collinear members, single members and shuffled person ids."""
+    xy = np.array([(x, y) for x, y, _, _ in rows], dtype=float).reshape(-1, 2)
+    xy = xy + 0.1  # non-dyadic values, so the mean rounds
+    labels = np.array([lab for *_, lab, _ in rows], dtype=np.int64)
+    core = np.array([c for *_, c in rows], dtype=bool)
+    ids = np.array(rnd.sample(range(100), len(rows)), dtype=np.int64)
+    got = groups_from_labels(xy, labels, core, ids, t_s=2.5)
+    ref = reference_groups(xy, labels, core, ids, 2.5)
+    assert len(got) == len(ref)
+    for g, (label, members, core_ids, centre, radius, hull, t) in zip(got, ref, strict=True):
+        assert (g.id, g.members, g.core, g.centroid, g.radius_m) == (
+            label,
+            members,
+            core_ids,
+            centre,
+            radius,
+        )
+        assert g.boundary == tuple(m for m in members if m not in core_ids)
+        np.testing.assert_array_equal(g.hull, hull)
+        assert not g.hull.flags.writeable and g.last_seen_s == t and g.visible
+
+
 def test_coincident_members_have_zero_radius():
     xy = np.full((3, 2), 0.1)
     (group,) = groups_from_labels(xy, [0, 0, 0], [True] * 3, [0, 1, 2], t_s=0.0)

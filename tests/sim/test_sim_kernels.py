@@ -152,3 +152,18 @@ def test_edge_cases_of_the_kernels() -> None:
     free[1, 1] = False
     field = FlowField(free, (1, 1), None)
     assert field.reachable.sum() == 1  # only the destination itself
+
+
+def test_arrived_matches_the_numpy_test() -> None:
+    """The arrival kernel picks exactly the moving people strictly within reach, in order."""
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 4, (60, 2))
+    dest = rng.uniform(0, 4, (8, 2))
+    dest_k = rng.integers(0, 8, 60)
+    moving = np.sort(rng.choice(60, 45, replace=False))
+    pos[moving[0]] = dest[dest_k[moving[0]]] + [0.6, 0.0]  # exactly at the radius: not arrived
+    rel = pos[moving] - dest[dest_k[moving]]
+    ref = moving[np.einsum("ij,ij->i", rel, rel) < 0.6 * 0.6]
+    got = kernels.arrived(pos, dest, dest_k, moving, 0.6)
+    assert len(ref) > 3
+    np.testing.assert_array_equal(got, ref)

@@ -209,8 +209,7 @@ class Crowd:
     # ----------------------------------------------------------------- motion
     def _respawn(self, moving: NDArray[np.int64]) -> None:
         """People (and whole walking groups) at their destination pick another one."""
-        rel = self.pos[moving] - self.destinations[self.dest_k[moving]]
-        arrived = moving[np.einsum("ij,ij->i", rel, rel) < ARRIVE_M * ARRIVE_M]
+        arrived = kernels.arrived(self.pos, self.destinations, self.dest_k, moving, ARRIVE_M)
         n_dest = len(self.destinations)
         if len(arrived) == 0 or n_dest < 2:
             return

@@ -68,6 +68,22 @@ class Group:
         object.__setattr__(self, "hull", hull)
 
 
+def with_changes(group: Group, *, id: int | None = None, visible: bool | None = None) -> Group:
+    """`group` with another `id` or `visible` flag: `dataclasses.replace` for the tracker's
+    per-step path, where replace's field introspection cost more than the rest of a step."""
+    return Group(
+        group.id if id is None else id,
+        group.members,
+        group.core,
+        group.boundary,
+        group.centroid,
+        group.radius_m,
+        group.hull,
+        group.last_seen_s,
+        group.visible if visible is None else visible,
+    )
+
+
 def convex_hull(xy: ArrayLike) -> NDArray[np.float64]:
     """Convex hull of (n, 2) points, counter-clockwise, without collinear vertices.
 

@@ -2,15 +2,13 @@
 
 import math
 import warnings
-from collections import Counter
-from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sango_grouping.config import GroupingConfig, GroupingError
 from sango_grouping.dbscan import dbscan, dbscan_sklearn
-from sango_grouping.groups import Group, groups_from_labels
+from sango_grouping.groups import Group, groups_from_labels, with_changes
 
 
 class GroupTracker:
@@ -108,7 +106,7 @@ class GroupTracker:
         visible = self._assign_ids(clusters, list(memory.values()))
         seen_ids = {g.id for g in visible}
         remembered = [
-            replace(g, visible=False) if g.visible else g
+            with_changes(g, visible=False) if g.visible else g
             for gid, g in sorted(memory.items())
             if gid not in seen_ids
         ]
@@ -149,25 +147,37 @@ class GroupTracker:
                     by_member.setdefault(m, []).append(k)
             cc = np.array([c.centroid for c in clusters])
             kc = np.array([g.centroid for g in known])
-            dist = np.hypot(cc[:, None, 0] - kc[None, :, 0], cc[:, None, 1] - kc[None, :, 1])
+            dist = np.hypot(
+                cc[:, None, 0] - kc[None, :, 0], cc[:, None, 1] - kc[None, :, 1]
+            ).tolist()
+            known_ids = [g.id for g in known]
             shared = []
             for i, c in enumerate(clusters):
-                counts = Counter(k for m in c.members for k in by_member.get(m, ()))
-                shared += [(-n, dist[i, k], known[k].id, i, k) for k, n in counts.items()]
-            near = np.argwhere(dist <= self.config.match_distance_m)
-            by_distance = sorted((dist[i, k], known[k].id, i, k) for i, k in near)
+                counts: dict[int, int] = {}
+                for m in c.members:
+                    for k in by_member.get(m, ()):
+                        counts[k] = counts.get(k, 0) + 1
+                row = dist[i]
+                shared += [(-n, row[k], known_ids[k], i, k) for k, n in counts.items()]
+            limit = self.config.match_distance_m
+            by_distance = sorted(
+                (d, known_ids[k], i, k)
+                for i, row in enumerate(dist)
+                for k, d in enumerate(row)
+                if d <= limit
+            )
             # Member overlap decides first; centroid distance only for what is left.
             for *_, i, k in sorted(shared) + by_distance:
-                if ids[i] is None and known[k].id not in taken:
-                    ids[i] = known[k].id
-                    taken.add(known[k].id)
+                if ids[i] is None and known_ids[k] not in taken:
+                    ids[i] = known_ids[k]
+                    taken.add(known_ids[k])
         out = []
         for c, gid in zip(clusters, ids, strict=True):
             if gid is None:
                 # Every id ever handed out came from this counter, so it never repeats one.
                 gid = self._next_id
                 self._next_id += 1
-            out.append(c if c.id == gid else replace(c, id=gid))
+            out.append(c if c.id == gid else with_changes(c, id=gid))
         return out
 
 

@@ -169,6 +169,65 @@ def _sensor_features(
     return pooled, static, people
 
 
+@njit(cache=True, nogil=True)
+def _goal_features(
+    ax: float,
+    ay: float,
+    gx: float,
+    gy: float,
+    wx: float,
+    wy: float,
+    width: float,
+    height: float,
+    lookahead: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(agent, goal, waypoint) entries, unclipped (see build_observation)."""
+    diag = math.hypot(width, height)
+    agent = np.array([ax / width, ay / height])
+    dx, dy = gx - ax, gy - ay
+    goal = np.array([dx / diag, dy / diag, math.hypot(dx, dy) / diag])
+    px, py = wx - ax, wy - ay
+    wn = math.hypot(px, py)
+    waypoint = np.zeros(2)
+    if wn > 0:
+        scale = max(wn, lookahead)
+        waypoint[0] = px / scale
+        waypoint[1] = py / scale
+    return agent, goal, waypoint
+
+
+@njit(cache=True, nogil=True)
+def _group_features(
+    ax: float, ay: float, views: NDArray[np.float64], range_m: float, max_size: int, k: int
+) -> NDArray[np.float64]:
+    """Nearest ``k`` groups of ``views`` rows (cx, cy, radius, size, nearest member),
+    unclipped; ties in distance keep the rows' order."""
+    n = views.shape[0]
+    dist = np.empty(n)
+    for i in range(n):
+        dist[i] = math.hypot(views[i, 0] - ax, views[i, 1] - ay)
+    out = np.zeros(6 * k)
+    order = np.argsort(dist, kind="mergesort")
+    for j in range(min(k, n)):
+        i = order[j]
+        d = dist[i]
+        c = s = 0.0
+        if d > 1e-9:
+            c = (views[i, 0] - ax) / d
+            s = (views[i, 1] - ay) / d
+        out[6 * j] = d / range_m
+        out[6 * j + 1] = c
+        out[6 * j + 2] = s
+        out[6 * j + 3] = views[i, 2] / range_m
+        out[6 * j + 4] = views[i, 3] / max_size
+        out[6 * j + 5] = views[i, 4] / range_m
+    return out
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float32]:
+    return np.clip(v, -1.0, 1.0).astype(np.float32)
+
+
 def build_observation(
     inp: ObservationInput, cfg: ObservationConfig, grouping: bool
 ) -> dict[str, NDArray[np.float32]]:
@@ -185,50 +244,47 @@ def build_observation(
       distance (distances / range; absent slots zero)
     """
     w, h = inp.world_size_m
-    diag = float(np.hypot(w, h))
-    a = np.asarray(inp.agent_xy, dtype=float)
-    rng = cfg.range_m
-    out: dict[str, NDArray[np.float64]] = {}
-    out["agent"] = np.array([a[0] / w, a[1] / h])
-    g = np.asarray(inp.goal_xy, dtype=float) - a
-    out["goal"] = np.array([g[0] / diag, g[1] / diag, np.hypot(*g) / diag])
-    wp = np.asarray(inp.waypoint_xy, dtype=float) - a
-    wn = float(np.hypot(*wp))
-    out["waypoint"] = wp / max(wn, cfg.waypoint_lookahead_m) if wn > 0 else np.zeros(2)
+    ax, ay = (float(v) for v in np.asarray(inp.agent_xy, dtype=float).reshape(2))
+    gx, gy = (float(v) for v in np.asarray(inp.goal_xy, dtype=float).reshape(2))
+    wx, wy = (float(v) for v in np.asarray(inp.waypoint_xy, dtype=float).reshape(2))
+    rng = float(cfg.range_m)
+    agent, goal, waypoint = _goal_features(
+        ax, ay, gx, gy, wx, wy, float(w), float(h), float(cfg.waypoint_lookahead_m)
+    )
     pxy = np.asarray(inp.people_xy, dtype=float).reshape(-1, 2)
     pv = np.asarray(inp.people_vel, dtype=float).reshape(-1, 2)
     for name in ("scan", "static_scan"):
         if np.size(getattr(inp, name)) == 0:
             raise ValueError(f"observation input: {name} is empty (a scan needs >= 1 beam)")
-    out["scan"], out["static"], out["people"] = _sensor_features(
+    scan, static, people = _sensor_features(
         np.ascontiguousarray(inp.scan, dtype=float),
         np.ascontiguousarray(inp.static_scan, dtype=float),
         float(inp.scan_angle_min),
-        float(a[0]),
-        float(a[1]),
+        ax,
+        ay,
         np.ascontiguousarray(pxy),
         np.ascontiguousarray(pv),
-        float(rng),
+        rng,
         float(cfg.view_range_m),
         float(cfg.max_speed_mps),
         cfg.scan_bins,
         cfg.static_sectors,
         cfg.k_people,
     )
+    out = {
+        "agent": _unit(agent),
+        "goal": _unit(goal),
+        "waypoint": _unit(waypoint),
+        "scan": _unit(scan),
+        "static": _unit(static),
+        "people": _unit(people),
+    }
     if grouping:
-        grp = np.zeros((cfg.k_groups, 6))
-        views = sorted(inp.groups, key=lambda gv: float(np.hypot(*(np.asarray(gv.centroid) - a))))
-        for k, gv in enumerate(views[: cfg.k_groups]):
-            rel = np.asarray(gv.centroid, dtype=float) - a
-            d = float(np.hypot(*rel))
-            c, s = (rel / d) if d > 1e-9 else (0.0, 0.0)
-            grp[k] = (
-                d / rng,
-                c,
-                s,
-                gv.radius_m / rng,
-                gv.size / cfg.max_group_size,
-                gv.nearest_member_m / rng,
-            )
-        out["groups"] = grp.ravel()
-    return {k: np.clip(v, -1.0, 1.0).astype(np.float32) for k, v in out.items()}
+        views = np.array(
+            [(*gv.centroid, gv.radius_m, gv.size, gv.nearest_member_m) for gv in inp.groups],
+            dtype=float,
+        ).reshape(-1, 5)
+        out["groups"] = _unit(
+            _group_features(ax, ay, views, rng, cfg.max_group_size, cfg.k_groups)
+        )
+    return out

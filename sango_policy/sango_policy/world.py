@@ -6,6 +6,8 @@ reward, observation and metrics of a state are computed in exactly one place.
 
 from __future__ import annotations
 
+import itertools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,13 +42,17 @@ def group_views(
     groups: list[Group], people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64]
 ) -> list[GroupView]:
     """Observation summaries of the visible groups."""
+    vis = [g for g in groups if g.visible]
+    sizes = [len(g.members) for g in vis]
+    # One distance computation over the members of every visible group.
+    members = np.fromiter(itertools.chain.from_iterable(g.members for g in vis), np.int64)
+    rel = people_xy[members] - agent_xy
+    d = np.hypot(rel[:, 0], rel[:, 1]).tolist()
     out = []
-    for g in groups:
-        if not g.visible:
-            continue
-        m = np.asarray(g.members, dtype=np.int64)
-        d = np.hypot(*(people_xy[m] - agent_xy).T) if len(m) else np.array([np.inf])
-        out.append(GroupView(g.centroid, g.radius_m, len(m), float(d.min())))
+    a = 0
+    for g, n in zip(vis, sizes, strict=True):
+        out.append(GroupView(g.centroid, g.radius_m, n, min(d[a : a + n], default=math.inf)))
+        a += n
     return out
 
 

@@ -247,6 +247,30 @@ def sfm_velocities(
 
 
 @njit(cache=True, nogil=True)
+def people_gaps(
+    pos: np.ndarray, ax: float, ay: float, contact: float, view: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Surface gap of every person to the agent (centre distance - ``contact``), the people
+    in contact (gap <= 0) and those within ``view`` (centre distance), both ascending."""
+    n = pos.shape[0]
+    gap = np.empty(n)
+    hit = np.empty(n, dtype=np.int64)
+    seen = np.empty(n, dtype=np.int64)
+    nh = 0
+    ns = 0
+    for i in range(n):
+        centre = math.hypot(pos[i, 0] - ax, pos[i, 1] - ay)
+        gap[i] = centre - contact
+        if gap[i] <= 0:
+            hit[nh] = i
+            nh += 1
+        if centre <= view:
+            seen[ns] = i
+            ns += 1
+    return gap, hit[:nh], seen[:ns]
+
+
+@njit(cache=True, nogil=True)
 def arrived(
     pos: np.ndarray, destinations: np.ndarray, dest_k: np.ndarray, moving: np.ndarray, r: float
 ) -> np.ndarray:

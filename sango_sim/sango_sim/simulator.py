@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
+from . import kernels
 from .actions import STAY, move_delta
 from .config import SimConfig
 from .errors import PlacementError
@@ -166,7 +167,7 @@ class Simulator:
             res = self.grid.resolution_m
             for k in range(1, cfg.agent.step_cells + 1):
                 p = self.agent_xy + delta * (k * res)
-                kind = int(self.grid.kind_at(p)[0])
+                kind = self.grid.kind_at_point(float(p[0]), float(p[1]))
                 if kind != FREE:
                     blocked = "boundary" if kind == BOUNDARY else "static"
                     break
@@ -184,10 +185,14 @@ class Simulator:
 
     def _info(self, action: int, blocked: str, prev_d: float, prev_geo: float) -> StepInfo:
         cfg = self.config
-        rel = self.crowd.pos - self.agent_xy
-        centre = np.hypot(rel[:, 0], rel[:, 1])
-        gap = centre - (cfg.agent.radius_m + self.crowd.radius_m)
-        hit = np.nonzero(gap <= 0)[0]
+        ax, ay = float(self.agent_xy[0]), float(self.agent_xy[1])
+        gap, hit, in_view = kernels.people_gaps(
+            self.crowd.pos,
+            ax,
+            ay,
+            cfg.agent.radius_m + self.crowd.radius_m,
+            cfg.lidar.view_range_m,
+        )
         collision = "dynamic" if len(hit) else blocked
         d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
         reached = d <= cfg.agent.goal_tolerance_m
@@ -198,12 +203,12 @@ class Simulator:
             blocked=blocked,
             collided_people=hit,
             people_gap_m=gap,
-            in_view=np.nonzero(centre <= cfg.lidar.view_range_m)[0],
+            in_view=in_view,
             dist_to_goal_m=d,
             prev_dist_to_goal_m=prev_d,
             geo_dist_to_goal_m=self.geodesic_to_goal(self.agent_xy),
             prev_geo_dist_to_goal_m=prev_geo,
-            boundary_dist_m=float(self.grid.boundary_distance(self.agent_xy)[0]),
+            boundary_dist_m=self.grid.boundary_distance_at(ax, ay),
             reached_goal=bool(reached),
             timeout=bool(self.t >= cfg.tau and not reached),
         )

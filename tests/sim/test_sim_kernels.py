@@ -167,3 +167,22 @@ def test_arrived_matches_the_numpy_test() -> None:
     got = kernels.arrived(pos, dest, dest_k, moving, 0.6)
     assert len(ref) > 3
     np.testing.assert_array_equal(got, ref)
+
+
+def test_scalar_and_fused_queries_match_the_array_versions() -> None:
+    """The robot's per-step scalar queries give what the array versions give, also outside
+    the grid and on cell edges; the fused gap kernel matches the numpy distances."""
+    rng = np.random.default_rng(4)
+    cells = (rng.random((30, 40)) < 0.2).astype(np.int8)
+    g = GridMap(cells, 0.1)
+    pts = np.vstack([rng.uniform(-0.5, 4.5, (400, 2)), rng.integers(0, 41, (100, 2)) / 10])
+    for x, y in pts.tolist():
+        assert g.kind_at_point(x, y) == int(g.kind_at(np.array([x, y]))[0])
+        assert g.boundary_distance_at(x, y) == float(g.boundary_distance(np.array([x, y]))[0])
+    pos = rng.uniform(0, 10, (50, 2))
+    gap, hit, seen = kernels.people_gaps(pos, 5.0, 5.0, 2.0, 4.0)
+    centre = np.hypot(pos[:, 0] - 5.0, pos[:, 1] - 5.0)
+    np.testing.assert_array_equal(gap, centre - 2.0)
+    np.testing.assert_array_equal(hit, np.nonzero(centre - 2.0 <= 0)[0])
+    np.testing.assert_array_equal(seen, np.nonzero(centre <= 4.0)[0])
+    assert len(hit) and len(seen) > len(hit)

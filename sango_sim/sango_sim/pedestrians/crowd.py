@@ -202,9 +202,9 @@ class Crowd:
             i += size
 
     def _new_offsets(self, idx: NDArray[np.int64]) -> None:
-        noisy = self.model[idx] == ASTAR
         jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
-        self.offset[idx] = np.where(noisy[:, None], jit, 0.0)
+        jit[self.model[idx] != ASTAR] = 0.0
+        self.offset[idx] = jit
 
     # ----------------------------------------------------------------- motion
     def _respawn(self, moving: NDArray[np.int64]) -> None:
@@ -214,16 +214,18 @@ class Crowd:
         if len(arrived) == 0 or n_dest < 2:
             return
         done: set[int] = set()
+        group_of = self.group_of.tolist()
         for i in arrived.tolist():
             if i in done:
                 continue
-            g = self.group_of[i]
+            g = group_of[i]
             idx = self.groups[g] if g >= 0 else np.array([i])
             k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
             self.dest_k[idx] = k + (k >= self.dest_k[i])
             self._new_offsets(idx)
             self.arrivals += 1
-            done.update(idx.tolist())
+            if g >= 0:
+                done.update(idx.tolist())
 
     def step(
         self,

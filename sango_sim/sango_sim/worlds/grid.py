@@ -95,6 +95,14 @@ class GridMap:
         out[~inside] = BOUNDARY
         return out
 
+    def kind_at_point(self, x: float, y: float) -> int:
+        """`kind_at` of one point, in scalar arithmetic (the robot's move check)."""
+        rows, cols = self.cells.shape
+        res = self.resolution_m
+        if not (x >= 0 and y >= 0 and x < cols * res and y < rows * res):
+            return BOUNDARY
+        return int(self.cells[min(int(y / res), rows - 1), min(int(x / res), cols - 1)])
+
     def obstacle_distance(
         self, xy: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -121,6 +129,11 @@ class GridMap:
         return np.minimum.reduce(
             [p[:, 0] - r, self.width_m - r - p[:, 0], p[:, 1] - r, self.height_m - r - p[:, 1]]
         )
+
+    def boundary_distance_at(self, x: float, y: float) -> float:
+        """`boundary_distance` of one point, in scalar arithmetic."""
+        r = self.resolution_m
+        return min(x - r, self.width_m - r - x, y - r, self.height_m - r - y)
 
     def free_cells(self) -> NDArray[np.int64]:
         """(k, 2) array of (row, col) of free cells."""

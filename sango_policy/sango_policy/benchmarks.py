@@ -86,23 +86,34 @@ class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
         return self._obs, 0.0, False, self._t >= 200, {}
 
 
-def _ppo_fps(make_env: Any, steps: int, n_envs: int, env_processes: int) -> float:
-    import torch
+class _Learner:
+    """An SB3 PPO with training's settings over ``n_envs`` envs, warmed up by one update;
+    :meth:`fps` times further learning on it."""
 
-    from .training import TrainConfig, make_ppo
-    from .vec_env import sharded_vec_env
+    def __init__(self, make_env: Any, n_envs: int, env_processes: int) -> None:
+        import torch
 
-    torch.set_num_threads(1)
-    c = TrainConfig()
-    venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
-    try:
-        model = make_ppo(venv, c, seed=0)
-        model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
+        from .training import TrainConfig, make_ppo
+        from .vec_env import sharded_vec_env
+
+        torch.set_num_threads(1)
+        c = TrainConfig()
+        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
+        try:
+            self.model = make_ppo(self.venv, c, seed=0)
+            self.model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
+        except BaseException:
+            self.venv.close()
+            raise
+
+    def fps(self, steps: int) -> float:
+        start = self.model.num_timesteps
         t0 = time.perf_counter()
-        model.learn(total_timesteps=steps, reset_num_timesteps=False)
-        return float(model.num_timesteps - c.n_steps * n_envs) / (time.perf_counter() - t0)
-    finally:
-        venv.close()
+        self.model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        return float(self.model.num_timesteps - start) / (time.perf_counter() - t0)
+
+    def close(self) -> None:
+        self.venv.close()
 
 
 def _env_fps(make_env: Any, steps: int) -> float:
@@ -119,29 +130,52 @@ def _env_fps(make_env: Any, steps: int) -> float:
 
 
 def bench_train(
-    scenario: str, steps: int = 4096, env_processes: int | None = None
+    scenario: str, steps: int = 4096, env_processes: int | None = None, rounds: int = 3
 ) -> dict[str, Any]:
-    """End-to-end PPO env steps/s on the scenario and on the trivial env, in the same run;
-    also the env alone in one process (``env_only_fps``).
+    """End-to-end PPO env steps/s on the scenario and on the trivial env (the ceiling); also
+    the env alone in one process (``env_only_fps``).
 
-    The scenario's envs are stepped by ``env_processes`` processes (default: training's); the
-    trivial env always runs in the learner's process, SB3's fastest case, so the ratio is
-    not flattered by pipe overhead on the ceiling."""
+    The two learners are built once and timed in ``rounds`` interleaved rounds of ``steps``
+    steps each (the order alternates), so a slow spell of this shared machine hits both:
+    ``ratio`` is the median of the rounds' ratios, the rates are medians, and ``rounds`` lists
+    every round. The scenario's envs are stepped by ``env_processes`` processes (default:
+    training's); the trivial env always runs in the learner's process, SB3's fastest case,
+    so the ratio is not flattered by pipe overhead on the ceiling."""
     from .env import SangoEnv
     from .observation import ObservationConfig, observation_space
     from .training import TrainConfig
 
     cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
     get_scenario(scenario)
-    train_fps = _ppo_fps(lambda: SangoEnv(scenario=scenario), steps, cfg.n_envs, cfg.env_processes)
     space = observation_space(ObservationConfig(), True)
-    ceiling = _ppo_fps(lambda: _TrivialDictEnv(space), steps, cfg.n_envs, 1)
+    train = _Learner(lambda: SangoEnv(scenario=scenario), cfg.n_envs, cfg.env_processes)
+    try:
+        ceiling = _Learner(lambda: _TrivialDictEnv(space), cfg.n_envs, 1)
+        try:
+            per_round = []
+            for r in range(rounds):
+                if r % 2 == 0:
+                    t, c = train.fps(steps), ceiling.fps(steps)
+                else:
+                    c, t = ceiling.fps(steps), train.fps(steps)
+                per_round.append({"train_fps": t, "ceiling_fps": c, "ratio": t / c})
+        finally:
+            ceiling.close()
+    finally:
+        train.close()
     env_only = _env_fps(lambda: SangoEnv(scenario=scenario), steps)
+
+    def median(key: str) -> float:
+        return float(np.median([x[key] for x in per_round]))
+
     return {
         "scenario": scenario,
-        "train_fps": round(train_fps, 1),
-        "ceiling_fps": round(ceiling, 1),
-        "ratio": round(train_fps / ceiling, 3),
+        "train_fps": round(median("train_fps"), 1),
+        "ceiling_fps": round(median("ceiling_fps"), 1),
+        "ratio": round(median("ratio"), 3),
         "env_only_fps": round(env_only, 1),
         "env_processes": cfg.env_processes,
+        "rounds": [
+            {k: round(v, 3 if k == "ratio" else 1) for k, v in x.items()} for x in per_round
+        ],
     }

@@ -163,20 +163,26 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     sim = json.loads(out.read_text())
     assert {"scenario", "dynamic", "steps_per_s"} <= set(sim) and sim["steps_per_s"] > 0
     out = tmp_path / "train.json"
-    r = sango("bench", "train", "--scenario", "cog-simple", "--steps", "256", "--json", str(out))
+    r = sango("bench", "train", "--scenario", "cog-simple", "--steps", "256", "--rounds", "3",
+              "--json", str(out))  # fmt: skip
     assert r.returncode == 0, r.stderr
     tr = json.loads(out.read_text())
     assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
     assert tr["env_processes"] == 2  # training's default: the envs stepped on both cores
-    # The ratio comes from the unrounded rates; the printed rates are rounded to 0.1.
-    assert abs(tr["ratio"] - tr["train_fps"] / tr["ceiling_fps"]) < 1e-3
-    assert tr["train_fps"] > 0 and tr["ceiling_fps"] > 0
+    rounds = tr["rounds"]
+    assert len(rounds) == 3
+    for x in rounds:  # each round's ratio is of its own unrounded rates (printed to 0.1)
+        assert x["train_fps"] > 0 and x["ceiling_fps"] > 0
+        assert abs(x["ratio"] - x["train_fps"] / x["ceiling_fps"]) < 1e-3
+    for key in ("train_fps", "ceiling_fps", "ratio"):  # the headline numbers are medians
+        assert tr[key] == sorted(x[key] for x in rounds)[1]
 
 
 @pytest.mark.parametrize(
     "args, name",
     [(("sim", "--steps", "0"), "--steps"), (("train", "--steps", "-3"), "--steps"),
      (("train", "--env-processes", "9"), "--env-processes"),
+     (("train", "--rounds", "0"), "--rounds"),
      (("ros", "--cycles", "0"), "--cycles"), (("ros", "--dynamic", "-1"), "--dynamic")],
 )  # fmt: skip
 def test_bench_rejects_bad_counts(args, name) -> None:

@@ -22,7 +22,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     g.set_defaults(run=run_grouping)
     t = bsub.add_parser("train", help="PPO training throughput vs a trivial-env ceiling")
     t.add_argument("--scenario", default="cog-complex")
-    t.add_argument("--steps", type=int, default=4096)
+    t.add_argument("--steps", type=int, default=4096, help="steps per timed round")
+    t.add_argument(
+        "--rounds",
+        type=int,
+        default=3,
+        help="interleaved rounds of training and ceiling (medians are reported)",
+    )
     t.add_argument(
         "--env-processes",
         type=int,
@@ -76,11 +82,13 @@ def run_train(args: argparse.Namespace) -> int:
     from ...training import TrainConfig
     from ..errors import UsageError
 
-    _at_least_one(steps=args.steps)
+    _at_least_one(steps=args.steps, rounds=args.rounds)
     n_envs = TrainConfig().n_envs
     if args.env_processes is not None and not 1 <= args.env_processes <= n_envs:
         raise UsageError(f"--env-processes must be in 1..{n_envs}, got {args.env_processes}")
-    return _emit(bench_train(args.scenario, args.steps, args.env_processes), args.json)
+    return _emit(
+        bench_train(args.scenario, args.steps, args.env_processes, args.rounds), args.json
+    )
 
 
 def run_ros(args: argparse.Namespace) -> int:

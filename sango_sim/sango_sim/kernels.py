@@ -247,6 +247,30 @@ def sfm_velocities(
 
 
 @njit(cache=True, nogil=True)
+def fits(
+    x: float,
+    y: float,
+    placed: np.ndarray,
+    count: int,
+    wall_clear: float,
+    person_clear: float,
+    nearest: np.ndarray,
+    res: float,
+    rows: int,
+    cols: int,
+) -> bool:
+    """Whether a person at (x, y) keeps ``wall_clear`` from obstacles (as
+    ``obstacle_distance``) and ``person_clear`` from the first ``count`` rows of ``placed``."""
+    d, _, _ = _point_obstacle(x, y, nearest, res, rows, cols)
+    if d < wall_clear:
+        return False
+    for i in range(count):
+        if math.hypot(placed[i, 0] - x, placed[i, 1] - y) < person_clear:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
 def people_gaps(
     pos: np.ndarray, ax: float, ay: float, contact: float, view: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -135,13 +135,27 @@ class Crowd:
         self,
         p: NDArray[np.float64],
         placed: NDArray[np.float64],
+        count: int,
         keep_clear: list[NDArray[np.float64]],
         keep_m: float,
     ) -> bool:
-        d, _ = self.grid.obstacle_distance(p[None, :])
-        if d[0] < self.radius_m + 0.02:
-            return False
-        if len(placed) and np.min(np.hypot(*(placed - p).T)) < 2 * self.radius_m + 0.1:
+        """Whether a person at ``p`` keeps clear of obstacles, of the first ``count`` people
+        of ``placed`` and of the ``keep_clear`` points."""
+        x, y = float(p[0]), float(p[1])
+        g = self.grid
+        rows, cols = g.cells.shape
+        if not kernels.fits(
+            x,
+            y,
+            placed,
+            count,
+            self.radius_m + 0.02,
+            2 * self.radius_m + 0.1,
+            g.nearest_squares,
+            float(g.resolution_m),
+            rows,
+            cols,
+        ):
             return False
         return all(math.dist(p, q) >= keep_m for q in keep_clear)
 
@@ -161,7 +175,7 @@ class Crowd:
                 left -= s
         used = sum(s for s, _ in sizes)
         sizes += [(1, False)] * (n - used)
-        placed = np.zeros((0, 2))
+        placed = np.zeros((n, 2))  # rows [:i] are the people placed so far
         i = 0
         for size, standing in sizes:
             for _attempt in range(200):
@@ -173,12 +187,11 @@ class Crowd:
                     ang = rng.uniform(0, 2 * np.pi) + np.arange(size) * 2 * np.pi / size
                     pts = c + ring * np.stack([np.cos(ang), np.sin(ang)], 1)
                 ok = True
-                trial = placed
-                for p in pts:
-                    if not self._fits(p, trial, keep_clear, keep_m):
+                for k, p in enumerate(pts):
+                    if not self._fits(p, placed, i + k, keep_clear, keep_m):
                         ok = False
                         break
-                    trial = np.vstack([trial, p])
+                    placed[i + k] = p  # kept only if the whole group fits
                 if ok:
                     break
             else:
@@ -186,7 +199,6 @@ class Crowd:
                     f"people.n_dynamic: could place only {i} of {n} people in this world; "
                     "lower n_dynamic or use a larger world"
                 )
-            placed = trial
             idx = np.arange(i, i + size)
             self.pos[idx] = pts
             model = self._choose_model()

@@ -224,8 +224,14 @@ def _group_features(
     return out
 
 
+@njit(cache=True, nogil=True)
 def _unit(v: NDArray[np.float64]) -> NDArray[np.float32]:
-    return np.clip(v, -1.0, 1.0).astype(np.float32)
+    """``np.clip(v, -1, 1).astype(np.float32)`` (NaN stays NaN) in one compiled pass."""
+    out = np.empty(v.shape[0], dtype=np.float32)
+    for i in range(v.shape[0]):
+        x = v[i]
+        out[i] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return out
 
 
 def build_observation(

@@ -56,10 +56,10 @@ def _hull(x: np.ndarray, y: np.ndarray, dst: np.ndarray, start: int) -> int:
     px = np.empty(n)
     py = np.empty(n)
     k = 0
-    for j in idx:
-        if k == 0 or x[j] != px[k - 1] or y[j] != py[k - 1]:
-            px[k] = x[j]
-            py[k] = y[j]
+    for q in idx:
+        if k == 0 or x[q] != px[k - 1] or y[q] != py[k - 1]:
+            px[k] = x[q]
+            py[k] = y[q]
             k += 1
     if k <= 2:
         for j in range(k):

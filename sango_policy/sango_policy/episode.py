@@ -10,12 +10,12 @@ from typing import Any
 from sango_sim.config import SimConfig
 
 from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent, WaypointAgent
-from .agents.ppo import PpoAgent
+from .agents.ppo import PpoAgent, model_observation_config
 from .errors import PolicyError
 from .metrics import EpisodeStats
 from .models import shipped_model_path
 from .observation import ObservationConfig, observation_space
-from .world import SangoWorld
+from .world import SangoWorld, WorldConfig
 
 
 @dataclass
@@ -58,8 +58,17 @@ def make_agent(
 
         label = "predictive (groups)" if grouping else "predictive"
         return PredictiveAgent(groups=grouping), label
-    space = observation_space(ObservationConfig(), grouping)
-    return PpoAgent(policy, space), Path(policy).name
+    obs_cfg = model_observation_config(policy)
+    return PpoAgent(policy, observation_space(obs_cfg, grouping), observation=obs_cfg), Path(
+        policy
+    ).name
+
+
+def world_config_for(agent: Any, grouping: bool) -> WorldConfig:
+    """The WorldConfig an agent from :func:`make_agent` acts in (a PPO agent's observations
+    are built as its model was trained)."""
+    obs = agent.observation if isinstance(agent, PpoAgent) else ObservationConfig()
+    return WorldConfig(grouping=grouping, observation=obs)
 
 
 def run_episode(

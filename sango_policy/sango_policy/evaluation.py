@@ -8,9 +8,9 @@ from typing import IO, Any
 
 from sango_sim.config import SimConfig
 
-from .episode import make_agent, run_episode
+from .episode import make_agent, run_episode, world_config_for
 from .metrics import summarise
-from .world import SangoWorld, WorldConfig
+from .world import SangoWorld
 
 
 def evaluate(
@@ -25,7 +25,7 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run ``episodes`` episodes (episode k uses seed + k) and summarise them."""
     agent, policy_label = make_agent(policy, label, cfg, grouping, seed=seed)
-    world = SangoWorld(cfg, WorldConfig(grouping=grouping), seed=seed)
+    world = SangoWorld(cfg, world_config_for(agent, grouping), seed=seed)
     stats = []
     for k in range(episodes):
 

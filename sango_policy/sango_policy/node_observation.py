@@ -119,8 +119,12 @@ def node_observation_input(
     member_xy: Sequence[NDArray[np.float64]],
     view_range_m: float,
     lookahead_m: float,
+    step_m: float = 0.0,
+    dt_s: float = 0.0,
 ) -> ObservationInput:
-    """The ObservationInput of one step, from decoded messages (people in message order)."""
+    """The ObservationInput of one step, from decoded messages (people in message order);
+    ``step_m`` and ``dt_s`` are the simulator's move length and step period (the ``moves``
+    entry needs them)."""
     agent = np.asarray(agent_xy, dtype=np.float64)
     pxy = np.asarray(people_xy, dtype=np.float64).reshape(-1, 2)
     pv = np.asarray(people_vel, dtype=np.float64).reshape(-1, 2)
@@ -136,6 +140,8 @@ def node_observation_input(
         people_xy=pxy[view],
         people_vel=pv[view],
         groups=node_group_views(groups, member_xy, agent),
+        step_m=float(step_m),
+        dt_s=float(dt_s),
     )
 
 

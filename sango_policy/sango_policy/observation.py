@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from sango_sim.actions import KING_MOVES, N_ACTIONS
 from sango_sim.params import param, validate_fields
 
 
@@ -37,6 +38,11 @@ class ObservationConfig:
     max_group_size: int = param(6, "normalising group size", low=1)
     waypoint_lookahead_m: float = param(
         1.0, "the waypoint lies this far along the static shortest path", low=0.0, low_open=True
+    )
+    move_features: bool = param(
+        False,
+        "add 'moves': each king move's predicted personal-zone (and group-zone) intrusion",
+        read_only=True,
     )
 
     def __post_init__(self) -> None:
@@ -67,6 +73,11 @@ class ObservationInput:
     people_xy: NDArray[np.float64]
     people_vel: NDArray[np.float64]
     groups: Sequence[GroupView]
+    step_m: float = 0.0
+    """Length (m) of an axis-aligned king move (diagonals are sqrt(2) times longer); the
+    ``moves`` entry needs it and ``dt_s``."""
+    dt_s: float = 0.0
+    """Seconds per step."""
 
 
 def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict:
@@ -85,7 +96,66 @@ def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict
     }
     if grouping:
         spaces["groups"] = box(6 * cfg.k_groups)
+    if cfg.move_features:
+        spaces["moves"] = box(N_MOVES * (2 if grouping else 1), 0.0)
     return gym.spaces.Dict(spaces)
+
+
+N_MOVES = N_ACTIONS
+MOVE_HORIZON_STEPS = 2
+"""The ``moves`` entry looks this many steps ahead (the move repeated, people at constant
+velocity)."""
+PERSONAL_ZONE_M = 1.2  # the metrics' personal zone (centre distance)
+GROUP_ZONE_M = 1.5  # the metrics' comfort zone around a group's space
+
+
+@njit(cache=True, nogil=True)
+def _move_features(
+    ax: float,
+    ay: float,
+    deltas: NDArray[np.float64],
+    step_m: float,
+    dt_s: float,
+    people_xy: NDArray[np.float64],
+    people_vel: NDArray[np.float64],
+    discs: NDArray[np.float64],
+    horizon: int,
+    grouping: bool,
+) -> NDArray[np.float64]:
+    """Per king move, the largest over the next ``horizon`` steps of the predicted intrusion
+    into people's personal zones, sum_i max(0, 1 - d_i / 1.2), and (grouping) into groups'
+    zones, sum_j max(0, 1 - g_j / 1.5) with g_j the distance to group j's disc (centroid,
+    radius; held still). The robot repeats the move and ignores walls; people keep their
+    velocity. Halved and clipped to 1 by the caller's clip (0 = nobody near)."""
+    nm = deltas.shape[0]
+    out = np.zeros(nm * (2 if grouping else 1))
+    n = people_xy.shape[0]
+    for a in range(nm):
+        for h in range(1, horizon + 1):
+            rx = ax + deltas[a, 0] * step_m * h
+            ry = ay + deltas[a, 1] * step_m * h
+            pers = 0.0
+            for i in range(n):
+                vx = people_vel[i, 0] if math.isfinite(people_vel[i, 0]) else 0.0
+                vy = people_vel[i, 1] if math.isfinite(people_vel[i, 1]) else 0.0
+                d = math.hypot(
+                    people_xy[i, 0] + vx * dt_s * h - rx, people_xy[i, 1] + vy * dt_s * h - ry
+                )
+                if d < PERSONAL_ZONE_M:
+                    pers += 1.0 - d / PERSONAL_ZONE_M
+            out[a] = max(out[a], 0.5 * pers)
+            if grouping:
+                grp = 0.0
+                for j in range(discs.shape[0]):
+                    g = max(0.0, math.hypot(discs[j, 0] - rx, discs[j, 1] - ry) - discs[j, 2])
+                    if g < GROUP_ZONE_M:
+                        grp += 1.0 - g / GROUP_ZONE_M
+                out[nm + a] = max(out[nm + a], 0.5 * grp)
+    return out
+
+
+KING_DELTAS = np.ascontiguousarray(KING_MOVES, dtype=np.float64)
+"""The nine moves' unit-cell (dx, dy), in action order."""
 
 
 @njit(cache=True, nogil=True)
@@ -292,5 +362,28 @@ def build_observation(
         ).reshape(-1, 5)
         out["groups"] = _unit(
             _group_features(ax, ay, views, rng, cfg.max_group_size, cfg.k_groups)
+        )
+    if cfg.move_features:
+        if not (inp.step_m > 0 and inp.dt_s > 0):
+            raise ValueError(
+                "observation input: move_features needs step_m > 0 and dt_s > 0, got "
+                f"{inp.step_m!r} and {inp.dt_s!r}"
+            )
+        discs = np.array([(*gv.centroid, gv.radius_m) for gv in inp.groups], dtype=float).reshape(
+            -1, 3
+        )
+        out["moves"] = _unit(
+            _move_features(
+                ax,
+                ay,
+                KING_DELTAS,
+                float(inp.step_m),
+                float(inp.dt_s),
+                np.ascontiguousarray(pxy),
+                np.ascontiguousarray(pv),
+                discs,
+                MOVE_HORIZON_STEPS,
+                grouping,
+            )
         )
     return out

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .agents.baselines import WaypointAgent
+from .observation import ObservationConfig
 from .world import SangoWorld, WorldConfig
 
 
@@ -27,6 +28,7 @@ def collect_demos(
     demonstrator: str = "waypoint",
     step_cost: float = 0.25,
     student: Any = None,
+    observation: ObservationConfig | None = None,
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
     """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios.
 
@@ -51,7 +53,8 @@ def collect_demos(
         raise ValueError("the clairvoyant demonstrator cannot label a student's states")
     rng = np.random.default_rng(seed)
     cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
-    worlds = [SangoWorld(c, WorldConfig(grouping=grouping), seed) for c in cfgs]
+    wcfg = WorldConfig(grouping=grouping, observation=observation or ObservationConfig())
+    worlds = [SangoWorld(c, wcfg, seed) for c in cfgs]
     agent: Any = (
         PredictiveAgent(step_cost=step_cost, groups=grouping)
         if demonstrator == "predictive"

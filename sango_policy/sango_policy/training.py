@@ -21,6 +21,7 @@ from sango_sim.errors import ConfigError
 from sango_sim.params import from_dict, param, validate_fields
 
 from .errors import PolicyError
+from .observation import ObservationConfig
 from .reward import RewardConfig
 
 
@@ -138,6 +139,7 @@ def make_vec_env(
     reward: RewardConfig | None = None,
     sim_overrides: dict[str, Any] | None = None,
     env_processes: int = 1,
+    observation: ObservationConfig | None = None,
 ) -> Any:
     from stable_baselines3.common.monitor import Monitor
 
@@ -152,6 +154,7 @@ def make_vec_env(
                 grouping=grouping,
                 reward=reward,
                 sim_overrides=sim_overrides,
+                observation=observation,
             )
             env.reset(seed=seed + rank)
             return Monitor(env)
@@ -196,12 +199,14 @@ def train(
     progress: bool = True,
     reward: RewardConfig | None = None,
     sim_overrides: dict[str, Any] | None = None,
+    observation: ObservationConfig | None = None,
 ) -> Path:
     """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
 
     ``reward``: the training reward (default: the paper's); ``sim_overrides``: nested SimConfig
     values applied to every training scenario (and the demonstrations). A resumed run without
-    them keeps what its run.json recorded."""
+    them keeps what its run.json recorded; so does ``observation`` (default: ObservationConfig's
+    defaults)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -216,6 +221,10 @@ def train(
             reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
         if sim_overrides is None:
             sim_overrides = recorded_run.get("sim") or None
+        if observation is None and recorded_run.get("observation"):
+            observation = from_dict(
+                ObservationConfig, recorded_run["observation"], prefix="observation."
+            )
     venv = make_vec_env(
         scenarios,
         grouping,
@@ -224,6 +233,7 @@ def train(
         reward,
         sim_overrides,
         env_processes=min(cfg.env_processes, cfg.n_envs),
+        observation=observation,
     )
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
@@ -251,6 +261,7 @@ def train(
             sim_overrides,
             demonstrator=cfg.bc_demonstrator,
             step_cost=cfg.bc_step_cost,
+            observation=observation,
         )
         acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
         for i in range(cfg.bc_dagger_iters):
@@ -263,6 +274,7 @@ def train(
                 demonstrator=cfg.bc_demonstrator,
                 step_cost=cfg.bc_step_cost,
                 student=model.policy,
+                observation=observation,
             )
             demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
             demo_act = np.concatenate([demo_act, more_act])
@@ -289,6 +301,7 @@ def train(
         "train": asdict(cfg),
         "reward": asdict(reward or RewardConfig()),
         "sim": sim_overrides or {},
+        "observation": asdict(observation or ObservationConfig()),
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 

@@ -74,6 +74,8 @@ def observation_input(
         people_xy=sim.crowd.pos[view],
         people_vel=sim.crowd.vel[view],
         groups=group_views(groups, sim.crowd.pos, sim.agent_xy),
+        step_m=sim.config.agent.step_cells * sim.grid.resolution_m,
+        dt_s=sim.config.dt_s,
     )
 
 

@@ -74,3 +74,40 @@ def test_observation_survives_nan_scan() -> None:
     scan = np.full(360, np.nan)
     obs = build_observation(_inp(scan=scan, static_scan=scan), ObservationConfig(), True)
     assert all(np.isfinite(v).all() for v in obs.values())
+
+
+def _moves_reference(inp: ObservationInput, grouping: bool) -> np.ndarray:
+    """The ``moves`` entry computed move by move and step by step in numpy."""
+    from sango_sim.actions import KING_MOVES
+
+    pers, grp = np.zeros(9), np.zeros(9)
+    for a, (dx, dy) in enumerate(KING_MOVES):
+        for h in (1, 2):
+            robot = inp.agent_xy + np.array([dx, dy]) * inp.step_m * h
+            people = inp.people_xy + inp.people_vel * inp.dt_s * h
+            d = np.hypot(*(people - robot).T)
+            pers[a] = max(pers[a], 0.5 * np.clip(1 - d / 1.2, 0, None).sum())
+            g = [max(0.0, np.hypot(*(np.array(v.centroid) - robot)) - v.radius_m)
+                 for v in inp.groups]  # fmt: skip
+            grp[a] = max(grp[a], 0.5 * sum(max(0.0, 1 - x / 1.5) for x in g))
+    out = np.concatenate([pers, grp]) if grouping else pers
+    return np.clip(out, 0, 1).astype(np.float32)
+
+
+@pytest.mark.parametrize("grouping", [True, False])
+def test_move_features_predict_each_king_moves_intrusion(grouping: bool) -> None:
+    """Each move's entry is the predicted zone intrusion over two steps (people at constant
+    velocity, the robot repeating the move); the move towards a person scores highest."""
+    cfg = ObservationConfig(move_features=True)
+    people = np.array([[5.0, 6.0], [6.2, 4.0], [9.0, 9.0]])
+    vel = np.array([[0.0, 0.0], [-0.4, 0.5], [1.0, 0.0]])
+    groups = [GroupView((3.5, 5.0), 0.6, 2, 1.0)]
+    inp = _inp(people_xy=people, people_vel=vel, groups=groups, step_m=0.5, dt_s=0.5)
+    obs = build_observation(inp, cfg, grouping)
+    assert observation_space(cfg, grouping).contains(obs)
+    np.testing.assert_allclose(obs["moves"], _moves_reference(inp, grouping), rtol=0, atol=1e-6)
+    assert int(np.argmax(obs["moves"][:9])) == 0  # "up": straight into the person at (5, 6)
+    if grouping:
+        assert int(np.argmax(obs["moves"][9:])) == 2  # "left": into the group at (3.5, 5)
+    with pytest.raises(ValueError, match="step_m"):
+        build_observation(_inp(people_xy=people, people_vel=vel), cfg, grouping)

@@ -65,3 +65,26 @@ def test_the_predictive_demonstrator_needs_a_step_cost() -> None:
 
     with pytest.raises(ConfigError, match="bc_step_cost"):
         TrainConfig(bc_demonstrator="predictive", bc_step_cost=0.0)
+
+
+def test_move_features_train_resume_and_evaluate(tmp_path) -> None:
+    """A model trained with observation.move_features keeps them on resume (run.json) and
+    is evaluated with them: the eval builds the observation its model was trained on."""
+    import json
+
+    from sango_policy.agents.ppo import model_observation_config
+    from sango_policy.evaluation import evaluate
+    from sango_policy.observation import ObservationConfig
+    from sango_sim.scenarios import get_scenario
+
+    cfg = _tiny(bc_demo_steps=200)
+    out = tmp_path / "moves"
+    obs = ObservationConfig(move_features=True)
+    train(("cog-simple",), True, 128, 0, out, cfg, progress=False, observation=obs)
+    assert json.loads((out / "run.json").read_text())["observation"]["move_features"] is True
+    train(("cog-simple",), True, 256, 0, out, cfg, resume=out, progress=False)
+    assert model_observation_config(out / "model.zip").move_features
+    assert not model_observation_config(tmp_path / "missing.zip").move_features
+    res = evaluate("cog-simple", get_scenario("cog-simple").config, 1, 0,
+                   str(out / "model.zip"), True)  # fmt: skip
+    assert res["episodes"] == 1

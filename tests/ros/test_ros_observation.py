@@ -68,6 +68,8 @@ def _node_side(
         decoded,
         VIEW_RANGE_M,
         LOOKAHEAD_M,
+        sim.config.agent.step_cells * grid.resolution_m,
+        sim.config.dt_s,
     )
     return inp, static, decoded
 
@@ -78,6 +80,7 @@ def test_node_and_env_observations_are_identical(scenario: str) -> None:
     tracker = GroupTracker(world.cfg.grouping_cfg)
     dt_ns = round(world.sim.config.dt_s * NS_PER_S)
     cfg = ObservationConfig()
+    moves = ObservationConfig(move_features=True)
     rng = np.random.default_rng(5)
     static = None
     prev = world.sim.agent_xy.copy()
@@ -97,9 +100,9 @@ def test_node_and_env_observations_are_identical(scenario: str) -> None:
         assert np.array_equal(node_inp.waypoint_xy, env_inp.waypoint_xy)
         assert np.array_equal(node_inp.static_scan, env_inp.static_scan)
         env_obs = world.observe()  # exactly what the Gymnasium env returns
-        for grouping in (True, False):
-            a = build_observation(node_inp, cfg, grouping)
-            b = env_obs if grouping else build_observation(env_inp, cfg, grouping)
+        for grouping, c in ((True, cfg), (False, cfg), (True, moves), (False, moves)):
+            a = build_observation(node_inp, c, grouping)
+            b = env_obs if c is cfg and grouping else build_observation(env_inp, c, grouping)
             assert a.keys() == b.keys()
             for key in a:
                 assert np.array_equal(a[key], b[key]), (scenario, k, key)

@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import PolicyError
+from ..observation import ObservationConfig
 
 
 def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
@@ -43,12 +44,35 @@ def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
     return model
 
 
+def model_observation_config(path: str | Path) -> ObservationConfig:
+    """The ObservationConfig a PPO zip was trained with, as far as its observation space
+    tells: ``move_features`` when it has a ``moves`` entry. Unreadable files give the
+    defaults (``load_model`` then reports what is wrong with them)."""
+    import json
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
+    except Exception:
+        return ObservationConfig()
+    return ObservationConfig(move_features="'moves'" in spaces)
+
+
 class PpoAgent:
     """Greedy (deterministic) actions of a trained model."""
 
-    def __init__(self, path: str | Path, expected: gym.spaces.Dict, label: str = "") -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        expected: gym.spaces.Dict,
+        label: str = "",
+        observation: ObservationConfig | None = None,
+    ) -> None:
+        """``observation``: the config ``expected`` was built from; the world the agent acts
+        in must build its observations with it (:attr:`observation`)."""
         self.model = load_model(path, expected)
         self.name = label or Path(path).name
+        self.observation = observation or ObservationConfig()
 
     def reset(self, sim: object) -> None:
         pass

@@ -129,6 +129,8 @@ def decoded_observation_input(
     groups: GroupsData | None,
     view_range_m: float,
     lookahead_m: float,
+    step_m: float = 0.0,
+    dt_s: float = 0.0,
 ) -> ObservationInput:
     """The observation input of one step from its decoded messages (what the node acts on)."""
     return node_observation_input(
@@ -142,6 +144,8 @@ def decoded_observation_input(
         member_xy=groups.member_xy if groups is not None else [],
         view_range_m=view_range_m,
         lookahead_m=lookahead_m,
+        step_m=step_m,
+        dt_s=dt_s,
     )
 
 
@@ -163,7 +167,11 @@ class PolicyNode(Node):
         try:
             self.cfg, self.obs_cfg = self.params.declare(self)
             # The waypoint path keeps the robot's clearance from walls, as in the simulator.
-            agent = get_scenario(self.cfg.scenario).config.agent
+            scenario = get_scenario(self.cfg.scenario).config
+            agent = scenario.agent
+            # The move length and step period of the scenario the sim runs (`moves` entry).
+            self.step_m = agent.step_cells * scenario.world.resolution_m
+            self.dt_s = scenario.dt_s
             clearance = [
                 s
                 for s in specs_from_dataclass(AgentConfig, agent, prefix="agent.")
@@ -358,6 +366,8 @@ class PolicyNode(Node):
                 groups,
                 self.cfg.view_range_m,
                 self.obs_cfg.waypoint_lookahead_m,
+                self.step_m,
+                self.dt_s,
             )
             if self.model is None:
                 move = greedy_move(inp, scan.range_max_m, self.cfg.greedy_clearance_m)

@@ -27,18 +27,18 @@ def run(args: argparse.Namespace) -> int:
     from sango_sim.rendering import Renderer, save_animation
     from sango_sim.simulator import Simulator
 
-    from ...episode import make_agent, run_episode
-    from ...world import SangoWorld, WorldConfig
+    from ...episode import make_agent, run_episode, world_config_for
+    from ...world import SangoWorld
     from ..errors import UsageError
 
     if not args.out.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--out {args.out}: must end in .gif or .mp4")
     label, cfg = world_config(args)
     grouping = not args.no_grouping
-    world = SangoWorld(cfg, WorldConfig(grouping=grouping), seed=args.seed)
     agent, policy_name = make_agent(
         args.policy, label, cfg, grouping, seed=args.seed, default_fallback="random"
     )
+    world = SangoWorld(cfg, world_config_for(agent, grouping), seed=args.seed)
     renderer = Renderer("rgb_array")
     frames = []
 

@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--config",
         default=None,
         help="YAML overriding TrainConfig fields (e.g. gamma: 0.99), RewardConfig fields "
-        "under a 'reward:' key (e.g. reward: {group_exp: 5.0}) and the scenarios' SimConfig "
+        "under a 'reward:' key (e.g. reward: {group_exp: 5.0}), ObservationConfig fields under "
+        "'observation:' (e.g. observation: {move_features: true}) and the scenarios' SimConfig "
         "under a 'sim:' key (e.g. sim: {people: {react_to_robot: true}})",
     )
     p.set_defaults(run=run)
@@ -46,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = None
     reward = None
     sim_overrides = None
+    observation = None
     if args.config:
         from sango_sim.params import from_dict, load_yaml
 
@@ -60,6 +62,15 @@ def run(args: argparse.Namespace) -> int:
                     f"{args.config}: 'reward' must be a mapping of RewardConfig fields"
                 )
             reward = from_dict(RewardConfig, over, prefix="reward.")
+        obs_over = data.pop("observation", None)
+        if obs_over is not None:
+            if not isinstance(obs_over, dict):
+                raise UsageError(
+                    f"{args.config}: 'observation' must be a mapping of ObservationConfig fields"
+                )
+            from ...observation import ObservationConfig
+
+            observation = from_dict(ObservationConfig, obs_over, prefix="observation.")
         sim = data.pop("sim", None)
         if sim is not None:
             if not isinstance(sim, dict):
@@ -81,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         reward=reward,
         sim_overrides=sim_overrides,
+        observation=observation,
     )
     print(f"model: {final}")
     return 0

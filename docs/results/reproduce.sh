@@ -36,4 +36,7 @@ done
 .venv/bin/sango report "$R"/env-*.json
 bash "$OUT/planner/eval.sh" "$N"  # PPO from planner demonstrations
 .venv/bin/sango report "$OUT"/planner/env-1-*.json "$OUT"/planner/env-2-*.json "$OUT"/planner/env-3-*.json
+bash "$OUT/moves/eval.sh" "$N"  # per-move risk features, gamma 0.97 and 0.999
+.venv/bin/sango report "$OUT"/moves/env-*.json
+.venv/bin/python "$OUT/discounted_return.py" 50  # what PPO maximises: returns per discount
 .venv/bin/sango report "$OUT"/env-1-*.json "$OUT"/env-2-*.json "$OUT"/env-3-*.json "$OUT"/cog-complex-*.json

@@ -54,3 +54,13 @@ for name in cv cvs pred pred-strong dagger; do
     case "$name" in cv|pred|dagger) cp "runs/$name-$g/bc_model.zip" "docs/results/planner/$name-$g-bc.zip" ;; esac
   done
 done
+# Per-move risk features (observation.move_features), with the paper's gamma and with 0.999
+# (docs/RESULTS.md, "Per-move risk features and the discount").
+printf 'env_processes: 1\nobservation:\n  move_features: true\n' > runs/moves.yaml
+printf 'env_processes: 1\ngamma: 0.999\nobservation:\n  move_features: true\n' > runs/moves-g999.yaml
+mkdir -p docs/results/moves
+for name in moves moves-g999; do
+  .venv/bin/sango train --scenario "$MIX" --steps "$STEPS" --seed 0 --config "runs/$name.yaml" --out "runs/$name-grouping"
+  .venv/bin/sango train --scenario "$MIX" --no-grouping --steps "$STEPS" --seed 0 --config "runs/$name.yaml" --out "runs/$name-nogrouping"
+  for g in grouping nogrouping; do cp "runs/$name-$g/model.zip" "docs/results/moves/$name-$g.zip"; done
+done

@@ -14,11 +14,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="scenario name, or several joined by commas (one drawn per episode)",
     )
     p.add_argument("--no-grouping", action="store_true", help="the without-grouping agent")
-    p.add_argument("--steps", type=int, default=250_000)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=250_000,
+        help="PPO env steps, after the warm start (default 250000)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of envs, demonstrations and PPO (default 0)"
+    )
     p.add_argument("--out", default=None, help="run directory (default runs/<scenario>-...)")
     p.add_argument("--resume", default=None, help="run directory whose checkpoint to continue")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (for logs)")
     p.add_argument(
         "--config",
         default=None,

@@ -100,7 +100,8 @@ def groups_to_msg(
 
 
 def groups_from_msg(msg: PointCloud2) -> GroupsData:
-    """Decode and check: frame ``map``, the fields above, contiguous blocks, finite geometry."""
+    """Decode and check: frame ``map``, the fields above, contiguous blocks, finite geometry
+    (member positions may be NaN, unknown, only for groups out of view)."""
     check_frame("groups", msg.header.frame_id, names.MAP_FRAME)
     rows = from_cloud(msg, dict(GROUP_FIELDS), "groups")
     stamp = from_stamp(msg.header.stamp)
@@ -136,6 +137,13 @@ def groups_from_msg(msg: PointCloud2) -> GroupsData:
         members = tuple(int(m) for m in mem["index"])
         if list(members) != sorted(set(members)) or members[0] < 0:
             raise MessageError("groups: member ids must be >= 0, unique and ascending")
+        xy = np.stack([mem["x"], mem["y"]], axis=1)
+        known = np.isfinite(xy).all()
+        if not (known or np.isnan(xy).all()) or (bool(first["visible"]) and not known):
+            raise MessageError(
+                f"groups: member positions of group {int(first['group_id'])} must be finite "
+                "(or all NaN, unknown, for a group out of view)"
+            )
         core = mem["is_core"].astype(bool)
         groups.append(
             Group(
@@ -150,5 +158,5 @@ def groups_from_msg(msg: PointCloud2) -> GroupsData:
                 visible=bool(first["visible"]),
             )
         )
-        member_xy.append(np.stack([mem["x"], mem["y"]], axis=1))
+        member_xy.append(xy)
     return GroupsData(groups, member_xy, stamp)

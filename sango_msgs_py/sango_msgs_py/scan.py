@@ -35,6 +35,8 @@ class ScanData:
     range_max_m: float
     stamp_ns: int
     frame_id: str = names.BASE_FRAME
+    scan_time_s: float = 0.0
+    """The scan period (the sim's step period); 0 when the sender did not fill it."""
 
 
 def f32_decimal(x: float) -> float:
@@ -103,6 +105,9 @@ def scan_from_msg(msg: LaserScan, frame_id: str | None = names.BASE_FRAME) -> Sc
         raise MessageError("scan: negative ranges")
     r = np.where(r == np.inf, rmax, r)
     r = np.where(r == -np.inf, rmin, r)
+    scan_time = f32_decimal(msg.scan_time)
+    if not (math.isfinite(scan_time) and scan_time >= 0):
+        raise MessageError(f"scan: scan_time must be finite and >= 0, got {msg.scan_time}")
     return ScanData(
         ranges=r,
         angle_min=amin,
@@ -111,4 +116,5 @@ def scan_from_msg(msg: LaserScan, frame_id: str | None = names.BASE_FRAME) -> Sc
         range_max_m=rmax,
         stamp_ns=from_stamp(msg.header.stamp),
         frame_id=msg.header.frame_id,
+        scan_time_s=scan_time,
     )

@@ -145,6 +145,8 @@ def bench_train(
     from .observation import ObservationConfig, observation_space
     from .training import TrainConfig
 
+    if rounds < 1 or steps < 1:
+        raise ValueError(f"bench train: rounds and steps must be >= 1, got {rounds} and {steps}")
     cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
     get_scenario(scenario)
     space = observation_space(ObservationConfig(), True)

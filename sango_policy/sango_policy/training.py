@@ -125,9 +125,13 @@ class _EpisodeLogger:
         self.f.close()
 
 
-def _atomic_save(model: Any, path: Path) -> None:
+def _atomic_save(model: Any, path: Path, observation: ObservationConfig) -> None:
+    """Write the model zip, with its ObservationConfig recorded in it, then rename it in place."""
+    from .agents.ppo import save_observation_config
+
     tmp = path.with_suffix(".tmp.zip")
     model.save(tmp)
+    save_observation_config(tmp, observation)
     os.replace(tmp, path)
 
 
@@ -206,7 +210,8 @@ def train(
     ``reward``: the training reward (default: the paper's); ``sim_overrides``: nested SimConfig
     values applied to every training scenario (and the demonstrations). A resumed run without
     them keeps what its run.json recorded; so does ``observation`` (default: ObservationConfig's
-    defaults)."""
+    defaults; without a run.json, what the checkpoint records). Every model zip written records
+    its ObservationConfig (:func:`agents.ppo.model_observation_config` reads it back)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
@@ -225,6 +230,11 @@ def train(
             observation = from_dict(
                 ObservationConfig, recorded_run["observation"], prefix="observation."
             )
+    if observation is None and resume is not None and (resume / "checkpoint.zip").is_file():
+        from .agents.ppo import model_observation_config
+
+        observation = model_observation_config(resume / "checkpoint.zip")
+    obs_cfg = observation or ObservationConfig()
     venv = make_vec_env(
         scenarios,
         grouping,
@@ -233,7 +243,7 @@ def train(
         reward,
         sim_overrides,
         env_processes=min(cfg.env_processes, cfg.n_envs),
-        observation=observation,
+        observation=obs_cfg,
     )
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
@@ -261,7 +271,7 @@ def train(
             sim_overrides,
             demonstrator=cfg.bc_demonstrator,
             step_cost=cfg.bc_step_cost,
-            observation=observation,
+            observation=obs_cfg,
         )
         acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
         for i in range(cfg.bc_dagger_iters):
@@ -274,7 +284,7 @@ def train(
                 demonstrator=cfg.bc_demonstrator,
                 step_cost=cfg.bc_step_cost,
                 student=model.policy,
-                observation=observation,
+                observation=obs_cfg,
             )
             demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
             demo_act = np.concatenate([demo_act, more_act])
@@ -291,7 +301,7 @@ def train(
                 }
             )
         )
-        _atomic_save(model, out / "bc_model.zip")  # the warm-start policy, before PPO
+        _atomic_save(model, out / "bc_model.zip", obs_cfg)  # the warm-start policy, before PPO
     log = _EpisodeLogger(out / "episodes.csv")
     meta = {
         "scenarios": list(scenarios),
@@ -301,7 +311,7 @@ def train(
         "train": asdict(cfg),
         "reward": asdict(reward or RewardConfig()),
         "sim": sim_overrides or {},
-        "observation": asdict(observation or ObservationConfig()),
+        "observation": asdict(obs_cfg),
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 
@@ -315,7 +325,7 @@ def train(
                         self.logger.record_mean(f"sango/{k}", m[k])
             n = self.num_timesteps
             if n // every != (n - self.training_env.num_envs) // every:
-                _atomic_save(self.model, ckpt)
+                _atomic_save(self.model, ckpt, obs_cfg)
                 log.f.flush()
             return True
 
@@ -331,8 +341,8 @@ def train(
     finally:
         log.close()
         venv.close()
-    _atomic_save(model, ckpt)
+    _atomic_save(model, ckpt, obs_cfg)
     final = out / "model.zip"
-    _atomic_save(model, final)
+    _atomic_save(model, final, obs_cfg)
     np.save(out / "done.npy", np.array([model.num_timesteps]))
     return final

@@ -1,6 +1,7 @@
 """Training end to end with a tiny budget: CSV, checkpoint, resume, plots, env processes."""
 
 import csv
+from pathlib import Path
 
 from sango_policy.plots import make_plots
 from sango_policy.training import TrainConfig, train
@@ -79,12 +80,50 @@ def test_move_features_train_resume_and_evaluate(tmp_path) -> None:
 
     cfg = _tiny(bc_demo_steps=200)
     out = tmp_path / "moves"
-    obs = ObservationConfig(move_features=True)
+    # max_speed_mps does not change the observation space: only the record in the zip tells it.
+    obs = ObservationConfig(move_features=True, max_speed_mps=3.0)
     train(("cog-simple",), True, 128, 0, out, cfg, progress=False, observation=obs)
     assert json.loads((out / "run.json").read_text())["observation"]["move_features"] is True
+    assert model_observation_config(out / "bc_model.zip") == obs
     train(("cog-simple",), True, 256, 0, out, cfg, resume=out, progress=False)
-    assert model_observation_config(out / "model.zip").move_features
+    assert model_observation_config(out / "model.zip") == obs
+    assert model_observation_config(out / "checkpoint.zip") == obs
     assert not model_observation_config(tmp_path / "missing.zip").move_features
     res = evaluate("cog-simple", get_scenario("cog-simple").config, 1, 0,
                    str(out / "model.zip"), True)  # fmt: skip
     assert res["episodes"] == 1
+
+
+def test_model_observation_record_old_and_bad(tmp_path) -> None:
+    """Zips without the record (older models) fall back to what their observation space
+    tells; a corrupt record is an error naming the file, not a silent default."""
+    import zipfile
+
+    import pytest
+
+    from sango_policy.agents.ppo import OBSERVATION_ENTRY, model_observation_config
+    from sango_policy.errors import PolicyError
+    from sango_policy.observation import ObservationConfig
+
+    out = tmp_path / "run"
+    obs = ObservationConfig(move_features=True, max_speed_mps=3.0)
+    train(("cog-simple",), True, 64, 0, out, _tiny(), progress=False, observation=obs)
+    with zipfile.ZipFile(out / "model.zip") as z:
+        entries = {n: z.read(n) for n in z.namelist()}
+    assert OBSERVATION_ENTRY in entries
+
+    def rewrite(name: str, record: bytes | None) -> Path:
+        path = tmp_path / name
+        with zipfile.ZipFile(path, "w") as z:
+            for n, data in entries.items():
+                if n != OBSERVATION_ENTRY:
+                    z.writestr(n, data)
+            if record is not None:
+                z.writestr(OBSERVATION_ENTRY, record)
+        return path
+
+    old = model_observation_config(rewrite("old.zip", None))
+    assert old == ObservationConfig(move_features=True)  # max_speed_mps unknown: the default
+    for bad in (b"not json", b"[1, 2]", b'{"k_people": 0}', b'{"no_such_field": 1}'):
+        with pytest.raises(PolicyError, match=r"bad\.zip"):
+            model_observation_config(rewrite("bad.zip", bad))

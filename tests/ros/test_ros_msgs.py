@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -236,6 +237,21 @@ def test_other_bad_messages_are_rejected() -> None:
         obstacles_from_msg(dup)
     with pytest.raises(MessageError, match=r"0\.\.8"):
         move_from_msg(UInt8(data=42))
+    # member positions: finite, or all NaN (unknown) for a group out of view only
+    tracker = GroupTracker(GroupingConfig(min_samples=2))
+    (group,) = tracker.update(np.array([[1.0, 1.0], [1.5, 1.2]]), None, np.zeros(2), 0.0)
+    out_of_view = replace(group, visible=False)
+    for g, xy in ((group, None), (group, [[1.0, 1.0], [np.nan, 1.2]]),
+                  (out_of_view, [[1.0, 1.0], [np.inf, 1.2]])):  # fmt: skip
+        msg = groups_to_msg([g], 0, lambda _, xy=xy: xy)
+        with pytest.raises(MessageError, match="member positions of group"):
+            groups_from_msg(msg)
+    assert np.isnan(groups_from_msg(groups_to_msg([out_of_view], 0)).member_xy[0]).all()
+    scan = scan_to_msg(np.ones(8), 8.0, 0, scan_time_s=0.1)
+    assert scan_from_msg(scan).scan_time_s == 0.1
+    scan.scan_time = float("nan")
+    with pytest.raises(MessageError, match="scan_time"):
+        scan_from_msg(scan)
     # an empty cloud with the fields is valid: nobody around
     assert (
         len(obstacles_from_msg(obstacles_to_msg(np.zeros((0, 2)), np.zeros((0, 2)), 0.3, 0)).ids)

@@ -69,8 +69,9 @@ def _node_side(
         VIEW_RANGE_M,
         LOOKAHEAD_M,
         sim.config.agent.step_cells * grid.resolution_m,
-        sim.config.dt_s,
+        scan.scan_time_s,  # what the policy node uses: the sim sends its step period
     )
+    assert scan.scan_time_s == sim.config.dt_s
     return inp, static, decoded
 
 

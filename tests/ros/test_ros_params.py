@@ -110,6 +110,11 @@ def test_descriptors_are_served(graph: RosGraph) -> None:
     assert d[1].read_only and "events" in d[1].additional_constraints
 
 
+ROOT = Path(__file__).resolve().parents[2]
+# A model trained with observation.move_features (docs/RESULTS.md).
+MOVES_MODEL = ROOT / "docs" / "results" / "moves" / "moves-grouping.zip"
+
+
 @pytest.mark.parametrize(
     ("spec", "needle"),
     [
@@ -119,6 +124,12 @@ def test_descriptors_are_served(graph: RosGraph) -> None:
         (grouping_node(backend="gpu"), "backend"),
         (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "not found"),
         (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "model file not found"),
+        (
+            policy_node(
+                policy="ppo", model_path=str(MOVES_MODEL), **{"observation.move_features": False}
+            ),
+            "observation.move_features=False (trained: True)",
+        ),
     ],
 )
 def test_invalid_start_values_refuse_to_start(spec: Any, needle: str) -> None:
@@ -135,7 +146,6 @@ def test_invalid_start_values_refuse_to_start(spec: Any, needle: str) -> None:
     assert "Traceback" not in text
 
 
-ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = [
     ("sango_sim", "sim_node", "sim.yaml"),
     ("sango_grouping", "grouping_node", "grouping.yaml"),
@@ -213,3 +223,15 @@ def test_launch_files_start_the_three_executables_with_their_configs() -> None:
         )
     for launch_file in ("sim.launch.py", "grouping.launch.py", "policy.launch.py"):
         assert launch_file in top
+
+
+def test_the_observation_parameters_default_to_the_models() -> None:
+    """A model trained with move features runs with them, no parameter needed."""
+    g = RosGraph([policy_node(policy="ppo", model_path=str(MOVES_MODEL))])
+    try:
+        g.start()
+        assert _get(g, "policy_node", "observation.move_features").bool_value is True
+        assert _get(g, "policy_node", "observation.k_people").integer_value == 8
+        g.check_alive()
+    finally:
+        g.stop()

@@ -129,6 +129,14 @@ def test_walking_groups_stay_together_and_respawn() -> None:
     assert (moved > 0.05).mean() > 0.5  # still walking at the end
 
 
+@pytest.mark.parametrize("n", [3, 5, 7])
+def test_group_shares_that_round_past_the_crowd_still_place_everyone(n: int) -> None:
+    """Half standing, half walking: each share rounds up on its own (3 people: 2 + 2)."""
+    sim = cog(n_dynamic=n, standing_group_fraction=0.5, walking_group_fraction=0.5)
+    assert sim.crowd.pos.shape == (n, 2)
+    sim.step(STAY)
+
+
 def test_standing_groups_stand() -> None:
     sim = cog(n_dynamic=10, standing_group_fraction=1.0, walking_group_fraction=0.0)
     start = sim.crowd.pos.copy()

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import zipfile
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
+
+from sango_sim.errors import ConfigError
+from sango_sim.params import from_dict
 
 from ..errors import PolicyError
 from ..observation import ObservationConfig
@@ -44,18 +49,38 @@ def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
     return model
 
 
-def model_observation_config(path: str | Path) -> ObservationConfig:
-    """The ObservationConfig a PPO zip was trained with, as far as its observation space
-    tells: ``move_features`` when it has a ``moves`` entry. Unreadable files give the
-    defaults (``load_model`` then reports what is wrong with them)."""
-    import json
+OBSERVATION_ENTRY = "sango_observation.json"
+"""The zip entry in which training records the model's whole ObservationConfig."""
 
+
+def save_observation_config(path: str | Path, cfg: ObservationConfig) -> None:
+    """Record ``cfg`` inside the model zip ``path`` (SB3's loader ignores the extra entry)."""
+    with zipfile.ZipFile(path, "a") as z:
+        z.writestr(OBSERVATION_ENTRY, json.dumps(asdict(cfg), sort_keys=True))
+
+
+def model_observation_config(path: str | Path) -> ObservationConfig:
+    """The ObservationConfig a PPO zip was trained with: the one training recorded in it, or
+    for zips without that record (models from before it) what the observation space tells,
+    ``move_features`` when it has a ``moves`` entry, with the other fields at their defaults.
+    Unreadable files give the defaults (``load_model`` then reports what is wrong with them);
+    a record that is not a valid ObservationConfig raises PolicyError naming the file."""
     try:
         with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            recorded = z.read(OBSERVATION_ENTRY) if OBSERVATION_ENTRY in names else None
             spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
     except Exception:
         return ObservationConfig()
-    return ObservationConfig(move_features="'moves'" in spaces)
+    if recorded is None:
+        return ObservationConfig(move_features="'moves'" in spaces)
+    try:
+        values = json.loads(recorded)
+        if not isinstance(values, dict):
+            raise ConfigError("not a mapping")
+        return from_dict(ObservationConfig, values, prefix="observation.")
+    except (ValueError, ConfigError) as exc:
+        raise PolicyError(f"{path}: bad {OBSERVATION_ENTRY} ({exc})") from None
 
 
 class PpoAgent:

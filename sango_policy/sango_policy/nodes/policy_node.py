@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from geometry_msgs.msg import PoseStamped, Twist
@@ -149,10 +149,12 @@ def decoded_observation_input(
     )
 
 
-def _build_config(values: dict[str, Any]) -> tuple[PolicyNodeConfig, ObservationConfig]:
-    tree = nested(values)
-    obs = from_dict(ObservationConfig, tree.pop("observation", {}))
-    return from_dict(PolicyNodeConfig, tree), obs
+def _build_config(values: dict[str, Any]) -> PolicyNodeConfig:
+    return from_dict(PolicyNodeConfig, nested(values))
+
+
+def _build_observation(values: dict[str, Any]) -> ObservationConfig:
+    return from_dict(ObservationConfig, nested(values, prefix="observation."))
 
 
 class PolicyNode(Node):
@@ -160,27 +162,42 @@ class PolicyNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(names.POLICY_NODE, **kwargs)
-        specs = specs_from_dataclass(PolicyNodeConfig) + specs_from_dataclass(
-            ObservationConfig, prefix="observation.", read_only=_all_names(ObservationConfig)
+        self.params = ParameterTable(
+            specs_from_dataclass(PolicyNodeConfig), _build_config, self._config_changed
         )
-        self.params = ParameterTable(specs, _build_config, self._config_changed)
         try:
-            self.cfg, self.obs_cfg = self.params.declare(self)
-            # The waypoint path keeps the robot's clearance from walls, as in the simulator.
+            self.cfg = self.params.declare(self)
+            self.model_path = self._model_path()
+            # The observation.* parameters default to what the model was trained with; a
+            # value that differs from it would feed the model inputs it has never seen.
+            trained = self._trained_observation()
+            self.obs_params = ParameterTable(
+                specs_from_dataclass(
+                    ObservationConfig,
+                    trained,
+                    prefix="observation.",
+                    read_only=_all_names(ObservationConfig),
+                ),
+                _build_observation,
+            )
+            self.obs_cfg: ObservationConfig = self.obs_params.declare(self)
+            self._check_observation(trained)
+            # The waypoint path keeps the robot's clearance from walls, as in the simulator;
+            # the `moves` entry needs the robot's move length (step_cells x the map's cell).
             scenario = get_scenario(self.cfg.scenario).config
             agent = scenario.agent
-            # The move length and step period of the scenario the sim runs (`moves` entry).
-            self.step_m = agent.step_cells * scenario.world.resolution_m
-            self.dt_s = scenario.dt_s
-            clearance = [
+            self.dt_s = scenario.dt_s  # the step period when a scan does not carry it
+            mirrored = [
                 s
                 for s in specs_from_dataclass(AgentConfig, agent, prefix="agent.")
-                if s.name == "agent.clearance_m"
+                if s.name in ("agent.clearance_m", "agent.step_cells")
             ]
             self.agent_params = ParameterTable(
-                clearance, lambda v: float(v["agent.clearance_m"]), self._clearance_changed
+                mirrored,
+                lambda v: (float(v["agent.clearance_m"]), int(v["agent.step_cells"])),
+                self._agent_changed,
             )
-            self.clearance_m: float = self.agent_params.declare(self)
+            self.clearance_m, self.step_cells = self.agent_params.declare(self)
         except ParameterStartError as exc:
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
@@ -222,10 +239,10 @@ class PolicyNode(Node):
         )
 
     # ------------------------------------------------------------------ setup
-    def _load_policy(self) -> tuple[Any, str]:
+    def _model_path(self) -> str:
+        """The model zip the node runs ("" for the greedy policy)."""
         if self.cfg.policy == "greedy":
-            return None, "greedy"
-        from ..agents.ppo import load_model
+            return ""
         from ..models import models_dir, shipped_model_path
 
         path = self.cfg.model_path or shipped_model_path(self.cfg.scenario, self.cfg.grouping)
@@ -235,20 +252,50 @@ class PolicyNode(Node):
                 f"no trained model for scenario {self.cfg.scenario} ({mode}) in {models_dir()}; "
                 "pass model_path:=FILE.zip, or policy:=greedy for the fallback policy"
             )
+        return str(path)
+
+    def _trained_observation(self) -> ObservationConfig:
+        if not self.model_path:
+            return ObservationConfig()
+        from ..agents.ppo import model_observation_config
+
         try:
-            model = load_model(path, observation_space(self.obs_cfg, self.cfg.grouping))
+            return model_observation_config(self.model_path)
         except PolicyError as exc:
             raise NodeStartError(str(exc)) from None
-        return model, str(path)
 
-    def _clearance_changed(self, clearance_m: float, _: set[str]) -> None:
-        self.clearance_m = clearance_m
-        self.static = None  # re-plan the path with the new clearance
+    def _check_observation(self, trained: ObservationConfig) -> None:
+        if not self.model_path:
+            return
+        have, want = asdict(self.obs_cfg), asdict(trained)
+        diff = [f"observation.{k}={have[k]!r} (trained: {want[k]!r})" for k in have
+                if have[k] != want[k]]  # fmt: skip
+        if diff:
+            raise NodeStartError(
+                f"{self.model_path}: the model was trained with another observation: "
+                + ", ".join(diff)
+                + "; leave these parameters unset to use the model's"
+            )
 
-    def _config_changed(
-        self, cfg: tuple[PolicyNodeConfig, ObservationConfig], _: set[str]
-    ) -> None:
-        self.cfg, self.obs_cfg = cfg
+    def _load_policy(self) -> tuple[Any, str]:
+        if not self.model_path:
+            return None, "greedy"
+        from ..agents.ppo import load_model
+
+        try:
+            model = load_model(self.model_path, observation_space(self.obs_cfg, self.cfg.grouping))
+        except PolicyError as exc:
+            raise NodeStartError(str(exc)) from None
+        return model, self.model_path
+
+    def _agent_changed(self, values: tuple[float, int], changed: set[str]) -> None:
+        clearance_m, self.step_cells = values
+        if clearance_m != self.clearance_m:
+            self.clearance_m = clearance_m
+            self.static = None  # re-plan the path with the new clearance
+
+    def _config_changed(self, cfg: PolicyNodeConfig, _: set[str]) -> None:
+        self.cfg = cfg
 
     # ------------------------------------------------------------------ inputs
     def _decode(self, what: str, fn: Any, msg: Any) -> Any:
@@ -366,8 +413,8 @@ class PolicyNode(Node):
                 groups,
                 self.cfg.view_range_m,
                 self.obs_cfg.waypoint_lookahead_m,
-                self.step_m,
-                self.dt_s,
+                self.step_cells * self.map.resolution_m,
+                scan.scan_time_s or self.dt_s,
             )
             if self.model is None:
                 move = greedy_move(inp, scan.range_max_m, self.cfg.greedy_clearance_m)

@@ -162,7 +162,8 @@ class Crowd:
     def _place(self, keep_clear: list[NDArray[np.float64]], keep_m: float) -> None:
         cfg, rng, n = self.cfg, self.rng, self.n
         n_stand = round(n * cfg.standing_group_fraction)
-        n_walk_g = round(n * cfg.walking_group_fraction)
+        # Each share rounds on its own: together they may round to more than n people.
+        n_walk_g = min(round(n * cfg.walking_group_fraction), n - n_stand)
         sizes: list[tuple[int, bool]] = []  # (size, standing)
         for total, standing in ((n_stand, True), (n_walk_g, False)):
             left = total

@@ -65,7 +65,7 @@ for name in moves moves-g999; do
   for g in grouping nogrouping; do cp "runs/$name-$g/model.zip" "docs/results/moves/$name-$g.zip"; done
 done
 # The same gamma-0.999 move-feature setup with 1,000,000 PPO steps instead of 300,000
-# (docs/RESULTS.md, "A larger budget"); the two ran side by side in 76 min.
+# (docs/RESULTS.md, "A larger budget"); run side by side, each spent 74 min in PPO here.
 for g in grouping nogrouping; do
   flag=(); [ "$g" = nogrouping ] && flag=(--no-grouping)
   .venv/bin/sango train --scenario "$MIX" "${flag[@]}" --steps 1000000 --seed 0 --config runs/moves-g999.yaml --out "runs/moves-g999-1m-$g"

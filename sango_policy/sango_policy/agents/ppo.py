@@ -67,13 +67,12 @@ def model_observation_config(path: str | Path) -> ObservationConfig:
     a record that is not a valid ObservationConfig raises PolicyError naming the file."""
     try:
         with zipfile.ZipFile(path) as z:
-            names = set(z.namelist())
-            recorded = z.read(OBSERVATION_ENTRY) if OBSERVATION_ENTRY in names else None
-            spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
+            if OBSERVATION_ENTRY not in z.namelist():
+                spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
+                return ObservationConfig(move_features="'moves'" in spaces)
+            recorded = z.read(OBSERVATION_ENTRY)
     except Exception:
         return ObservationConfig()
-    if recorded is None:
-        return ObservationConfig(move_features="'moves'" in spaces)
     try:
         values = json.loads(recorded)
         if not isinstance(values, dict):

@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     bsub = p.add_subparsers(dest="bench", required=True, parser_class=type(p))
     s = bsub.add_parser("sim", help="simulator steps per second")
     s.add_argument("--scenario", default="cog-complex")
-    s.add_argument("--steps", type=int, default=3000, help="timed env steps (default 3000)")
+    s.add_argument("--steps", type=int, default=3000, help="timed env steps (default %(default)s)")
     s.add_argument("--scaling", action="store_true", help="also 10..1000 people in COG")
     s.add_argument("--json", default=None)
     s.set_defaults(run=run_sim)

@@ -13,7 +13,7 @@ from .world_args import add_world_args, world_config
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("eval", help="evaluate a policy over N episodes")
     add_world_args(p)
-    p.add_argument("--episodes", type=int, default=100, help="episodes (default 100)")
+    p.add_argument("--episodes", type=int, default=100, help="episodes (default %(default)s)")
     p.add_argument(
         "--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i"
     )

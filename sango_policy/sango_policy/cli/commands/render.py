@@ -16,9 +16,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         help="model path or random/greedy/astar/waypoint/predictive (default: shipped model)",
     )
     p.add_argument("--no-grouping", action="store_true", help="use the without-grouping model")
-    p.add_argument("--seed", type=int, default=0, help="episode seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="episode seed (default %(default)s)")
     p.add_argument("--max-steps", type=int, default=None, help="stop after this many steps")
-    p.add_argument("--fps", type=int, default=8, help="frames per second of the output")
+    p.add_argument(
+        "--fps", type=int, default=8, help="frames per second of the output (default %(default)s)"
+    )
     p.add_argument("--out", required=True, help="output .gif or .mp4")
     p.set_defaults(run=run)
 

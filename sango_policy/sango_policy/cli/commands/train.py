@@ -18,10 +18,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--steps",
         type=int,
         default=250_000,
-        help="PPO env steps, after the warm start (default 250000)",
+        help="PPO env steps, after the warm start (default %(default)s)",
     )
     p.add_argument(
-        "--seed", type=int, default=0, help="seed of envs, demonstrations and PPO (default 0)"
+        "--seed",
+        type=int,
+        default=0,
+        help="seed of envs, demonstrations and PPO (default %(default)s)",
     )
     p.add_argument("--out", default=None, help="run directory (default runs/<scenario>-...)")
     p.add_argument("--resume", default=None, help="run directory whose checkpoint to continue")

@@ -18,7 +18,6 @@ from pathlib import Path
 
 import numpy as np
 
-from sango_policy.agents.ppo import PpoAgent
 from sango_policy.episode import make_agent, world_config_for
 from sango_policy.world import SangoWorld
 from sango_sim.scenarios import get_scenario
@@ -40,10 +39,7 @@ def discounted_returns(scenario: str, policy: str | None, grouping: bool, episod
         ret = dict.fromkeys(GAMMAS, 0.0)
         t = 0
         while True:
-            if isinstance(agent, PpoAgent):
-                a = agent.predict(obs)
-            else:
-                a = agent.act(world.sim, world.groups)
+            a = agent.act(world, obs)
             info, terms = world.step(a)
             obs = world.observe()
             for g in GAMMAS:

@@ -41,14 +41,21 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     | static | 24 | nearest static obstacle point per 45-degree sector: distance, cos, sin |
     | people | 48 | 8 nearest people in view: distance, cos, sin, relative velocity, present |
     | groups | 18 | SANGO only: 3 nearest groups: distance, cos, sin, radius, size, nearest |
+    | motion | 2 | the robot's velocity (with ``relative_velocity``, the default) |
+    | moves | 9 or 18 | opt-in ``move_features``: each move's predicted zone intrusion |
+
+    With ``relative_velocity`` (the default) people's velocities are relative to the robot's.
 
     ## Rewards
-    The paper's equation 1, see :mod:`sango_policy.reward`; each term is reported in
+    A :class:`RewardConfig` (default: the paper's equation 1; ``reward_preset("social")`` is
+    the shipped models' objective), see :mod:`sango_policy.reward`; each term is reported in
     ``info["reward_terms"]``. The without-grouping variant drops the group terms and key.
 
     ## Episode end
-    ``terminated`` when the goal is reached; ``truncated`` at the scenario horizon ``tau``.
-    Collisions do not end an episode.
+    ``terminated`` when the goal is reached, or at contact with a person when the reward's
+    ``contact_ends`` is set (training only: evaluation runs the paper's protocol through
+    :class:`SangoWorld`, where collisions are counted and never end an episode);
+    ``truncated`` at the scenario horizon ``tau``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 8}
@@ -106,8 +113,9 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
             "collision": info.collision,
             "reached_goal": info.reached_goal,
         }
-        terminated = info.reached_goal
-        truncated = info.timeout
+        contact_end = self.world.cfg.reward.contact_ends and info.collision == "dynamic"
+        terminated = info.reached_goal or contact_end
+        truncated = info.timeout and not terminated
         if terminated or truncated:
             out["episode_metrics"] = {
                 "discomfort": stats.discomfort,

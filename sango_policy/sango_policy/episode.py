@@ -67,7 +67,7 @@ def make_agent(
 def world_config_for(agent: Any, grouping: bool) -> WorldConfig:
     """The WorldConfig an agent from :func:`make_agent` acts in (a PPO agent's observations
     are built as its model was trained)."""
-    obs = agent.observation if isinstance(agent, PpoAgent) else ObservationConfig()
+    obs = agent.observation or ObservationConfig()
     return WorldConfig(grouping=grouping, observation=obs)
 
 
@@ -87,11 +87,7 @@ def run_episode(
         on_step(world.sim, world.groups, world.previous_groups, None)
     outcome = "stopped"
     while True:
-        a = (
-            agent.predict(obs)
-            if isinstance(agent, PpoAgent)
-            else agent.act(world.sim, world.groups)
-        )
+        a = agent.act(world, obs)
         info, _ = world.step(a)
         obs = world.observe()
         done = info.reached_goal or info.timeout

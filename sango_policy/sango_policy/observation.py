@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -42,6 +42,12 @@ class ObservationConfig:
     move_features: bool = param(
         False,
         "add 'moves': each king move's predicted personal-zone (and group-zone) intrusion",
+        read_only=True,
+    )
+    relative_velocity: bool = param(
+        True,
+        "people's velocities relative to the robot's, plus a 'motion' entry with the robot's "
+        "own velocity (false: world-frame velocities and no 'motion', as models before it)",
         read_only=True,
     )
 
@@ -78,6 +84,8 @@ class ObservationInput:
     ``moves`` entry needs it and ``dt_s``."""
     dt_s: float = 0.0
     """Seconds per step."""
+    agent_vel: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    """The robot's velocity (m/s): its last move / dt (the simulator), odometry's twist (ROS)."""
 
 
 def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict:
@@ -96,6 +104,8 @@ def observation_space(cfg: ObservationConfig, grouping: bool) -> gym.spaces.Dict
     }
     if grouping:
         spaces["groups"] = box(6 * cfg.k_groups)
+    if cfg.relative_velocity:
+        spaces["motion"] = box(2)
     if cfg.move_features:
         spaces["moves"] = box(N_MOVES * (2 if grouping else 1), 0.0)
     return gym.spaces.Dict(spaces)
@@ -178,8 +188,11 @@ def _sensor_features(
     scan_bins: int,
     sectors: int,
     k_people: int,
+    avx: float,
+    avy: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """(scan, static, people) entries of the observation, unclipped (see build_observation)."""
+    """(scan, static, people) entries of the observation, unclipped (see build_observation);
+    people's velocities are taken relative to (avx, avy) (zeros: world frame)."""
     n = scan.shape[0]
     edges = _block_edges(n, scan_bins)
     pooled = np.empty(scan_bins)
@@ -233,7 +246,8 @@ def _sensor_features(
         if has_vel:
             for c in range(2):
                 v = people_vel[i, c]
-                people[6 * k + 3 + c] = (v if math.isfinite(v) else 0.0) / max_speed
+                v = (v if math.isfinite(v) else 0.0) - (avx if c == 0 else avy)
+                people[6 * k + 3 + c] = v / max_speed
         people[6 * k + 5] = 1.0
         k += 1
     return pooled, static, people
@@ -314,8 +328,10 @@ def build_observation(
     - waypoint: vector (/ lookahead) to the point waypoint_lookahead_m along the static path
     - scan: min-pooled LiDAR ranges / range
     - static: per sector, nearest static obstacle point (distance / range, cos, sin)
-    - people: nearest k in view: distance / range, cos, sin of bearing, relative velocity / max
-      speed, present flag (absent slots are zero)
+    - people: nearest k in view: distance / range, cos, sin of bearing, velocity / max speed
+      (relative to the robot's with ``relative_velocity``, else world frame), present flag
+      (absent slots are zero)
+    - motion (``relative_velocity``): the robot's velocity / max speed
     - groups (SANGO): nearest k groups: centroid distance, cos, sin, radius, size, nearest member
       distance (distances / range; absent slots zero)
     """
@@ -329,6 +345,8 @@ def build_observation(
     )
     pxy = np.asarray(inp.people_xy, dtype=float).reshape(-1, 2)
     pv = np.asarray(inp.people_vel, dtype=float).reshape(-1, 2)
+    av = np.asarray(inp.agent_vel, dtype=float).reshape(2)
+    avx, avy = (float(av[0]), float(av[1])) if cfg.relative_velocity else (0.0, 0.0)
     for name in ("scan", "static_scan"):
         if np.size(getattr(inp, name)) == 0:
             raise ValueError(f"observation input: {name} is empty (a scan needs >= 1 beam)")
@@ -346,6 +364,8 @@ def build_observation(
         cfg.scan_bins,
         cfg.static_sectors,
         cfg.k_people,
+        avx,
+        avy,
     )
     out = {
         "agent": _unit(agent),
@@ -363,6 +383,8 @@ def build_observation(
         out["groups"] = _unit(
             _group_features(ax, ay, views, rng, cfg.max_group_size, cfg.k_groups)
         )
+    if cfg.relative_velocity:
+        out["motion"] = _unit(av / float(cfg.max_speed_mps))
     if cfg.move_features:
         if not (inp.step_m > 0 and inp.dt_s > 0):
             raise ValueError(

@@ -35,6 +35,7 @@ from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
 
+from .agents.protocol import Observation
 from .errors import PolicyError
 from .metrics import GROUP_WEIGHT, GROUP_ZONE_M, PERSONAL_M, EpisodeStats
 from .world import SangoWorld, WorldConfig
@@ -278,7 +279,10 @@ class PredictiveAgent:
     def reset(self, sim: Simulator) -> None:
         self._lat = None
 
-    def act(self, sim: Simulator, groups: object = None) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        sim = world.sim
         if self._lat is None:
             self._lat = _Lattice.of(sim)
             step_m = sim.config.agent.step_cells * sim.grid.resolution_m
@@ -321,7 +325,9 @@ class ReplayAgent:
     def reset(self, sim: object) -> None:
         self._k = 0
 
-    def act(self, sim: object, groups: object) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
         a = self.actions[self._k] if self._k < len(self.actions) else STAY
         self._k += 1
         return a

@@ -73,7 +73,7 @@ def collect_demos(
         obs = world.reset(ep_seed)
         agent.reset(world.sim)
         for t in range(world.sim.config.tau):
-            a = agent.act(world.sim, world.groups) if script is None else script[t]
+            a = agent.act(world, obs) if script is None else script[t]
             obs_rows.append(obs)
             actions.append(a)
             if student is not None:

@@ -9,6 +9,13 @@ agent radius + person radius) is a collision and takes the collision term; the p
 apply strictly between contact and their threshold, so d never reaches 0 in them. Proximity
 terms sum over people (the paper's per-person ``(i)``). Without grouping, the group terms are 0
 and a core member's collision counts as an ordinary person collision.
+
+Two presets (:data:`REWARD_PRESETS`): ``paper`` is equation 1 as published (the dataclass
+defaults); ``social`` is the training objective of the shipped models. It adds two zone terms
+that price the discomfort metric's depths (docs/METRICS.md: personal zone 1.2 m, group zone
+1.5 m around the hull) and ends a training episode at contact with a person, at a cost near
+the timeout's, as CrowdNav, CrowdNav++ and Arena-Rosnav do. Why these weights:
+docs/results/objective.py and docs/SOCIAL.md.
 """
 
 from __future__ import annotations
@@ -19,7 +26,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numpy.typing import NDArray
 
+from sango_sim.errors import ConfigError
 from sango_sim.params import param, validate_fields
+
+PERSONAL_WEIGHT = 150.0
+"""The social preset's price of one unit of personal-zone depth per step (docs/SOCIAL.md)."""
+GROUP_WEIGHT = 2000.0
+"""The social preset's price of one unit of group-zone depth per step (docs/SOCIAL.md)."""
 
 
 @dataclass(frozen=True)
@@ -42,6 +55,21 @@ class RewardConfig:
     timeout: float = param(-2500.0, "at t >= tau without reaching the goal")
     goal: float = param(3000.0, "goal reached")
     step: float = param(-1.0, "every step")
+    personal_zone: float = param(
+        0.0, "per step: personal_zone * sum_i max(0, 1 - d_i / personal_zone_m) (0 = off)"
+    )
+    personal_zone_m: float = param(1.2, "personal zone radius (centre distance)", low=0.0)
+    group_zone: float = param(
+        0.0,
+        "per step, grouping only: group_zone * sum_j max(0, 1 - g_j / group_zone_m), g_j the "
+        "distance to visible group j's hull (0 = off)",
+    )
+    group_zone_m: float = param(1.5, "group zone width around a group's hull", low=0.0)
+    contact_ends: bool = param(
+        False,
+        "contact with a person ends a training episode (terminated); evaluation never ends "
+        "an episode early",
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self, "reward.")
@@ -62,6 +90,8 @@ class RewardTerms:
     timeout: float = 0.0
     goal: float = 0.0
     step: float = 0.0
+    personal_zone: float = 0.0
+    group_zone: float = 0.0
 
     @property
     def total(self) -> float:
@@ -88,11 +118,13 @@ def compute_reward(
     reached_goal: bool,
     timeout: bool,
     grouping: bool,
+    group_dist_m: NDArray[np.float64] | None = None,
 ) -> RewardTerms:
     """One step's reward terms.
 
     ``people_dist_m``: centre distance to every person; ``core_mask`` / ``boundary_mask``: which
-    people are core / boundary members of a current group (ignored without grouping).
+    people are core / boundary members of a current group (ignored without grouping);
+    ``group_dist_m``: distance to each visible group's hull (0 inside; the group-zone term).
     """
     d = np.asarray(people_dist_m, dtype=float)
     touching = d <= contact_m
@@ -107,6 +139,15 @@ def compute_reward(
         if gb.any():
             group_prox = -float(np.sum(np.exp(cfg.group_exp / d[gb])))
     delta = dist_to_goal_m - prev_dist_to_goal_m
+    personal = 0.0
+    if cfg.personal_zone and len(d):
+        personal = cfg.personal_zone * float(
+            np.sum(np.maximum(0.0, 1.0 - d / cfg.personal_zone_m))
+        )
+    group_zone = 0.0
+    if grouping and cfg.group_zone and group_dist_m is not None and len(group_dist_m):
+        g = np.asarray(group_dist_m, dtype=float)
+        group_zone = cfg.group_zone * float(np.sum(np.maximum(0.0, 1.0 - g / cfg.group_zone_m)))
     return RewardTerms(
         collision_person=cfg.collision_person * n_plain,
         collision_core=cfg.collision_core * n_core,
@@ -119,4 +160,24 @@ def compute_reward(
         timeout=cfg.timeout if timeout else 0.0,
         goal=cfg.goal if reached_goal else 0.0,
         step=cfg.step,
+        personal_zone=personal,
+        group_zone=group_zone,
     )
+
+
+SOCIAL = RewardConfig(
+    collision_person=-2500.0,
+    collision_core=-2500.0,
+    personal_zone=-PERSONAL_WEIGHT,
+    group_zone=-GROUP_WEIGHT,
+    contact_ends=True,
+)
+REWARD_PRESETS: dict[str, RewardConfig] = {"paper": RewardConfig(), "social": SOCIAL}
+"""Named rewards: ``paper`` (equation 1 as published) and ``social`` (the shipped models')."""
+
+
+def reward_preset(name: str) -> RewardConfig:
+    """The preset ``name``; an unknown name is a ConfigError listing the valid ones."""
+    if name not in REWARD_PRESETS:
+        raise ConfigError(f"unknown reward preset {name!r} (valid: {', '.join(REWARD_PRESETS)})")
+    return REWARD_PRESETS[name]

@@ -68,6 +68,12 @@ class TrainConfig:
     bc_step_cost: float = param(
         0.25, "planner demonstrators: discomfort units one step costs them", low=0.0
     )
+    reward_preset: str = param(
+        "social",
+        "the training reward before the YAML's 'reward:' overrides: 'social' (the shipped "
+        "models' objective) or 'paper' (equation 1 as published); sango_policy.reward",
+        choices=("social", "paper"),
+    )
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
@@ -207,7 +213,8 @@ def train(
 ) -> Path:
     """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
 
-    ``reward``: the training reward (default: the paper's); ``sim_overrides``: nested SimConfig
+    ``reward``: the training reward (default: ``cfg.reward_preset``); ``sim_overrides``:
+    nested SimConfig
     values applied to every training scenario (and the demonstrations). A resumed run without
     them keeps what its run.json recorded; so does ``observation`` (default: ObservationConfig's
     defaults; without a run.json, what the checkpoint records). Every model zip written records
@@ -235,6 +242,10 @@ def train(
 
         observation = model_observation_config(resume / "checkpoint.zip")
     obs_cfg = observation or ObservationConfig()
+    if reward is None:
+        from .reward import reward_preset
+
+        reward = reward_preset(cfg.reward_preset)
     venv = make_vec_env(
         scenarios,
         grouping,
@@ -309,7 +320,7 @@ def train(
         "seed": seed,
         "steps": steps,
         "train": asdict(cfg),
-        "reward": asdict(reward or RewardConfig()),
+        "reward": asdict(reward),
         "sim": sim_overrides or {},
         "observation": asdict(obs_cfg),
     }

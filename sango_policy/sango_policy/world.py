@@ -76,6 +76,7 @@ def observation_input(
         groups=group_views(groups, sim.crowd.pos, sim.agent_xy),
         step_m=sim.config.agent.step_cells * sim.grid.resolution_m,
         dt_s=sim.config.dt_s,
+        agent_vel=sim.agent_vel,
     )
 
 
@@ -121,11 +122,16 @@ class SangoWorld:
             self.cfg.grouping,
         )
 
-    def step(self, action: int) -> tuple[StepInfo, RewardTerms]:
+    def reward_terms(
+        self,
+        info: StepInfo,
+        cfg: RewardConfig,
+        grouping: bool,
+        group_dist: dict[int, float] | None = None,
+    ) -> RewardTerms:
+        """The reward terms of the step that gave ``info``, under any reward ``cfg`` and either
+        variant (analysis scripts price one path under several objectives with it)."""
         s = self.sim
-        before = s.agent_xy.copy()
-        info = s.step(action)
-        self._track()
         n = s.crowd.n
         core = np.zeros(n, dtype=bool)
         boundary = np.zeros(n, dtype=bool)
@@ -133,11 +139,14 @@ class SangoWorld:
             if g.visible:
                 core[list(g.core)] = True
                 boundary[list(g.boundary)] = True
+        if group_dist is None:
+            group_dist = {
+                g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible
+            }
         contact = s.config.agent.radius_m + s.crowd.radius_m
-        centre = info.people_gap_m + contact
-        terms = compute_reward(
-            self.cfg.reward,
-            people_dist_m=centre,
+        return compute_reward(
+            cfg,
+            people_dist_m=info.people_gap_m + contact,
             contact_m=contact,
             core_mask=core,
             boundary_mask=boundary,
@@ -147,13 +156,23 @@ class SangoWorld:
             prev_dist_to_goal_m=info.prev_geo_dist_to_goal_m,
             reached_goal=info.reached_goal,
             timeout=info.timeout,
-            grouping=self.cfg.grouping,
+            grouping=grouping,
+            group_dist_m=np.fromiter(group_dist.values(), float, len(group_dist)),
         )
+
+    def step(self, action: int) -> tuple[StepInfo, RewardTerms]:
+        s = self.sim
+        before = s.agent_xy.copy()
+        info = s.step(action)
+        self._track()
+        contact = s.config.agent.radius_m + s.crowd.radius_m
+        centre = info.people_gap_m + contact
+        gd = {g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible}
+        terms = self.reward_terms(info, self.cfg.reward, self.cfg.grouping, gd)
         self.last_terms = terms
         moved = float(np.hypot(*(s.agent_xy - before)))
         agent_v = (s.agent_xy - before) / s.config.dt_s
         view = info.in_view
-        gd = {g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible}
         self.stats.add(
             reward=terms.total,
             collision=info.collision,

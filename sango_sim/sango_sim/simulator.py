@@ -183,6 +183,13 @@ class Simulator:
         )
         return info
 
+    @property
+    def agent_vel(self) -> NDArray[np.float64]:
+        """The robot's velocity (m/s): its last move / dt (zero right after a reset)."""
+        if len(self.trail) < 2:
+            return np.zeros(2)
+        return (self.trail[-1] - self.trail[-2]) / self.config.dt_s
+
     def _info(self, action: int, blocked: str, prev_d: float, prev_geo: float) -> StepInfo:
         cfg = self.config
         ax, ay = float(self.agent_xy[0]), float(self.agent_xy[1])

@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.planning.plan_grid import PlanGrid
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
+
+from .protocol import Observation
+
+if TYPE_CHECKING:
+    from ..world import SangoWorld
 
 
 def _safe(sim: Simulator, action: int, margin_m: float) -> bool:
@@ -43,7 +50,9 @@ class RandomAgent:
     def reset(self, sim: Simulator) -> None:
         pass
 
-    def act(self, sim: Simulator, groups: object = None) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
         return int(self.rng.integers(9))
 
 
@@ -58,7 +67,10 @@ class GreedyAgent:
     def reset(self, sim: Simulator) -> None:
         pass
 
-    def act(self, sim: Simulator, groups: object = None) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        sim = world.sim
         v = sim.goal_xy - sim.agent_xy
         for a in _ranked_moves(sim, sim.goal_xy)[:3]:
             if np.dot(KING_MOVES[a], v) > 0 and _safe(sim, a, self.margin_m):
@@ -79,7 +91,10 @@ class AstarAgent:
         cell = max(sim.grid.resolution_m, sim.config.agent.step_cells * sim.grid.resolution_m)
         self.plan = PlanGrid(sim.grid, cell, sim.config.agent.clearance_m)
 
-    def act(self, sim: Simulator, groups: object = None) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        sim = world.sim
         if self.plan is None:
             self.reset(sim)
         plan = self.plan
@@ -119,7 +134,10 @@ class WaypointAgent:
     def reset(self, sim: Simulator) -> None:
         pass
 
-    def act(self, sim: Simulator, groups: object = None) -> int:
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        sim = world.sim
         target = sim.waypoint(self.lookahead_m)
         for a in _ranked_moves(sim, target)[:3]:
             if _safe(sim, a, self.margin_m):

@@ -62,14 +62,17 @@ def save_observation_config(path: str | Path, cfg: ObservationConfig) -> None:
 def model_observation_config(path: str | Path) -> ObservationConfig:
     """The ObservationConfig a PPO zip was trained with: the one training recorded in it, or
     for zips without that record (models from before it) what the observation space tells,
-    ``move_features`` when it has a ``moves`` entry, with the other fields at their defaults.
+    ``move_features`` when it has a ``moves`` entry, ``relative_velocity`` when it has a
+    ``motion`` entry, with the other fields at their defaults.
     Unreadable files give the defaults (``load_model`` then reports what is wrong with them);
     a record that is not a valid ObservationConfig raises PolicyError naming the file."""
     try:
         with zipfile.ZipFile(path) as z:
             if OBSERVATION_ENTRY not in z.namelist():
                 spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
-                return ObservationConfig(move_features="'moves'" in spaces)
+                return ObservationConfig(
+                    move_features="'moves'" in spaces, relative_velocity="'motion'" in spaces
+                )
             recorded = z.read(OBSERVATION_ENTRY)
     except Exception:
         return ObservationConfig()
@@ -104,3 +107,6 @@ class PpoAgent:
     def predict(self, obs: dict[str, NDArray[np.float32]]) -> int:
         action, _ = self.model.predict(obs, deterministic=True)
         return int(action)
+
+    def act(self, world: object, obs: dict[str, NDArray[np.float32]]) -> int:
+        return self.predict(obs)

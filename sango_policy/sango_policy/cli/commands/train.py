@@ -66,12 +66,8 @@ def run(args: argparse.Namespace) -> int:
 
         data = dict(load_yaml(args.config))
         over = data.pop("reward", None)
-        if over is not None:
-            if not isinstance(over, dict):
-                raise UsageError(
-                    f"{args.config}: 'reward' must be a mapping of RewardConfig fields"
-                )
-            reward = from_dict(RewardConfig, over, prefix="reward.")
+        if over is not None and not isinstance(over, dict):
+            raise UsageError(f"{args.config}: 'reward' must be a mapping of RewardConfig fields")
         obs_over = data.pop("observation", None)
         if obs_over is not None:
             if not isinstance(obs_over, dict):
@@ -91,6 +87,13 @@ def run(args: argparse.Namespace) -> int:
                 scenario_config_with(n, sim)  # validate now: errors name the parameter
             sim_overrides = sim
         cfg = from_dict(TrainConfig, data, prefix="train.")
+        if over:
+            from dataclasses import asdict
+
+            from ...reward import reward_preset
+
+            base = asdict(reward_preset(cfg.reward_preset))
+            reward = from_dict(RewardConfig, {**base, **over}, prefix="reward.")
     final = train(
         names,
         grouping,

@@ -3,35 +3,36 @@
 SHELL := /bin/bash
 PY := .venv/bin/python
 STAMP := .venv/.sango-installed
-SRC_ROOTS := sango_sim sango_grouping sango_policy sango_msgs_py
+# Every Python package of the repository, bottom of the graph first (README, "Layout").
+PACKAGES := sango_sim sango_grouping sango_policy sango_msgs_py \
+	ros_ws/src/sango_sim ros_ws/src/sango_grouping ros_ws/src/sango_policy ros_ws/src/sango_tools
+METADATA := $(wildcard $(addsuffix /pyproject.toml,$(PACKAGES)) $(addsuffix /setup.cfg,$(PACKAGES)))
+ROS_ENV := . ros_ws/install/setup.bash &&
 
 .PHONY: setup demo test lint ros-build clean
 
-$(STAMP): pyproject.toml
+$(STAMP): $(METADATA) requirements-dev.txt requirements-ros.txt
 	test -x $(PY) || python3 -m venv .venv
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
-	# The four source roots on sys.path: a regular package beats the same-named top-level
-	# folder, which Python would otherwise import as a namespace package from the repo root.
-	printf '%s\n' $(addprefix $(CURDIR)/,$(SRC_ROOTS)) > "$$($(PY) -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/sango-src.pth"
+	$(PY) -m pip install --quiet -r requirements-ros.txt -r requirements-dev.txt \
+		$(addprefix -e ,$(PACKAGES))
 	touch $(STAMP)
 
 setup: $(STAMP)
 
-demo: $(STAMP)
-	.venv/bin/sango demo --episodes 3
+ros-build: $(STAMP)
+	bash ros_ws/build.sh
+
+demo: ros-build
+	$(ROS_ENV) .venv/bin/sango demo --episodes 3
 
 lint: $(STAMP)
 	.venv/bin/ruff check .
 	.venv/bin/ruff format --check .
-	.venv/bin/mypy sango_sim/sango_sim sango_grouping/sango_grouping sango_policy/sango_policy \
-		--exclude 'nodes|ros_|cli|node_observation'
-
-ros-build: $(STAMP)
-	bash ros_ws/build.sh
+	.venv/bin/mypy $(PACKAGES)
 
 test: $(STAMP) lint ros-build
-	.venv/bin/python -m pytest -q
+	$(ROS_ENV) .venv/bin/python -m pytest -q
 
 clean:
 	rm -rf ros_ws/build ros_ws/install ros_ws/log

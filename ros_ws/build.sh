@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Build the colcon workspace ros_ws/ with the venv's colcon and Python (`make ros-build`).
 #
-# ros_ws/src/<pkg> are symlinks to the four ament_python packages at the repository root.
-# --symlink-install links the sources into install/ instead of copying them, so edits need no
-# rebuild. Afterwards, `. ros_ws/install/setup.bash` and the executables are the files
-# `ros2 run` would start: ros_ws/install/<pkg>/lib/<pkg>/<exe>.
+# ros_ws/src holds the ROS packages: the three node packages, sango_bringup and sango_tools,
+# and sango_msgs_py (a link to the folder at the repository root). The core libraries are pip
+# packages the venv already has. --symlink-install links the sources into install/ so edits
+# need no rebuild (pass --no-symlink to copy them, as a release build does). Afterwards,
+# `. ros_ws/install/setup.bash` and the executables are the files `ros2 run` starts:
+# ros_ws/install/<pkg>/lib/<pkg>/<exe>.
 set -euo pipefail
 WS="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 ROOT="$(dirname "$WS")"
@@ -14,11 +16,9 @@ if [ ! -x "$VENV/bin/colcon" ]; then
     exit 2
 fi
 export PATH="$VENV/bin:$PATH"
-mkdir -p "$WS/src"
-for pkg in sango_msgs_py sango_sim sango_grouping sango_policy; do
-    [ -e "$WS/src/$pkg" ] || ln -sfn "../../$pkg" "$WS/src/$pkg"
-done
+LINK=(--symlink-install)
+if [ "${1:-}" = "--no-symlink" ]; then LINK=(); shift; fi
+[ -e "$WS/src/sango_msgs_py" ] || ln -sfn ../../sango_msgs_py "$WS/src/sango_msgs_py"
 cd "$WS"
-colcon build --symlink-install --base-paths src --event-handlers console_cohesion- \
-    "$@"
+colcon build "${LINK[@]}" --base-paths src --event-handlers console_cohesion- "$@"
 echo "built: . $WS/install/setup.bash; then e.g. $WS/install/sango_sim/lib/sango_sim/sim_node"

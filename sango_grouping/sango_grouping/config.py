@@ -4,6 +4,8 @@ import math
 import numbers
 from dataclasses import dataclass
 
+from sango_sim.params import param
+
 BACKENDS = ("fast", "sklearn")
 """DBSCAN implementations a `GroupingConfig` may name."""
 
@@ -16,32 +18,36 @@ class GroupingError(ValueError):
 class GroupingConfig:
     """How people near the agent are grouped with DBSCAN and how long groups are remembered."""
 
-    vicinity_m: float = 7.0
-    """Only people within this distance of the agent are grouped (the paper uses 6-8 m)."""
-
-    eps_m: float = 1.5
-    """DBSCAN neighbourhood radius; conversational distance is about 1-1.5 m."""
-
-    min_samples: int = 3
-    """A group core needs this many people within `eps_m`, the person itself included."""
-
-    use_velocity: bool = False
-    """Cluster on (x, y, w*vx, w*vy) with w = `velocity_weight_s`, so people walking together
-    group and people crossing each other do not."""
-
-    velocity_weight_s: float = 1.0
-    """Seconds that turn a velocity difference into a distance when `use_velocity` is set:
-    1 m/s of velocity difference counts like `velocity_weight_s` metres of separation."""
-
-    forget_after_s: float = 2.0
-    """A group not seen for longer than this (sim time) is removed from memory."""
-
-    match_distance_m: float = 1.5
-    """Largest centroid distance for matching a cluster to a previous group when they share
-    no member."""
-
-    backend: str = "fast"
-    """DBSCAN implementation: "fast" (numpy/scipy) or "sklearn" (the reference)."""
+    vicinity_m: float = param(
+        7.0, "only people within this distance of the agent are grouped (the paper: 6-8 m)"
+    )
+    eps_m: float = param(
+        1.5, "DBSCAN neighbourhood radius; conversational distance is about 1-1.5 m"
+    )
+    min_samples: int = param(
+        3, "a group core needs this many people within eps_m, the person itself included"
+    )
+    use_velocity: bool = param(
+        False,
+        "cluster on (x, y, w*vx, w*vy), w = velocity_weight_s, so people walking together "
+        "group and people crossing each other do not",
+    )
+    velocity_weight_s: float = param(
+        1.0,
+        "with use_velocity: 1 m/s of velocity difference counts like this many metres of "
+        "separation",
+    )
+    forget_after_s: float = param(
+        2.0, "a group not seen for longer than this (sim time) is removed from memory"
+    )
+    match_distance_m: float = param(
+        1.5,
+        "largest centroid distance for matching a cluster to a previous group when they "
+        "share no member",
+    )
+    backend: str = param(
+        "fast", "DBSCAN implementation: fast (numpy/scipy) or sklearn (the reference)"
+    )
 
     def __post_init__(self) -> None:
         _require_positive("vicinity_m", self.vicinity_m)

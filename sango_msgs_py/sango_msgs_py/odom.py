@@ -10,7 +10,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Twist, Vector3
+from geometry_msgs.msg import (
+    Point,
+    Pose,
+    PoseStamped,
+    Quaternion,
+    Transform,
+    TransformStamped,
+    Twist,
+    Vector3,
+)
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 from std_msgs.msg import Header
@@ -82,3 +91,15 @@ def goal_from_msg(msg: PoseStamped) -> GoalData:
     check_frame("goal_pose", msg.header.frame_id, names.MAP_FRAME)
     p = msg.pose.position
     return GoalData(_xy("goal_pose", p.x, p.y), from_stamp(msg.header.stamp))
+
+
+def odom_transform(odom: Odometry) -> TransformStamped:
+    """The ``map`` -> ``base_link`` transform of an odometry message (for ``/tf``)."""
+    p = odom.pose.pose.position
+    return TransformStamped(
+        header=odom.header,
+        child_frame_id=odom.child_frame_id,
+        transform=Transform(
+            translation=Vector3(x=p.x, y=p.y, z=p.z), rotation=odom.pose.pose.orientation
+        ),
+    )

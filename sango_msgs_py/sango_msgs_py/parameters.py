@@ -1,9 +1,8 @@
 """ROS 2 parameters from config dataclasses: one parameter per field, same default, doc and
 range, checked at start and at runtime.
 
-A field declared with ``sango_sim.params.param`` carries its doc and range in its metadata;
-a plain dataclass field (``sango_grouping.GroupingConfig``) is documented by the docstring
-under it. The node supplies ``build``, which turns the flat values into its config objects
+Every field is declared with ``sango_sim.params.param``, which carries its doc and range in
+its metadata. The node supplies ``build``, which turns the flat values into its config objects
 and raises ``ValueError`` (ConfigError, GroupingError) for cross-field problems; an update
 is applied only when ``build`` accepts the whole new set. This module imports message types
 only; ``declare`` takes the node as an argument.
@@ -11,12 +10,8 @@ only; ``declare`` takes the node as an argument.
 
 from __future__ import annotations
 
-import ast
 import dataclasses
-import inspect
 import sys
-import textwrap
-import typing
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -100,27 +95,6 @@ class ParamSpec:
         return None
 
 
-def attribute_docs(cls: type) -> dict[str, str]:
-    """The docstrings written under a dataclass's fields (first paragraph, one line)."""
-    try:
-        tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
-    except (OSError, TypeError, SyntaxError):
-        return {}
-    body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
-    out = {}
-    for a, b in zip(body, body[1:]):
-        if (
-            isinstance(a, ast.AnnAssign)
-            and isinstance(a.target, ast.Name)
-            and isinstance(b, ast.Expr)
-            and isinstance(b.value, ast.Constant)
-            and isinstance(b.value.value, str)
-        ):
-            text = inspect.cleandoc(b.value.value).split("\n\n")[0]
-            out[a.target.id] = " ".join(text.split())
-    return out
-
-
 def specs_from_dataclass(
     cls: type, defaults: Any = None, prefix: str = "", read_only: Iterable[str] = ()
 ) -> list[ParamSpec]:
@@ -134,7 +108,9 @@ def specs_from_dataclass(
     for name, f, tp in flat_fields(cls):
         value = _get_path(defaults, name) if defaults is not None else _field_default(f)
         meta = f.metadata
-        doc = meta.get("doc") or _docs_of(cls, name) or name
+        if "doc" not in meta:
+            raise TypeError(f"{cls.__name__}.{name} is not declared with sango_sim.params.param")
+        doc = meta["doc"]
         ro = bool(meta.get("read_only")) or (prefix + name) in forced
         out.append(ParamSpec(prefix + name, tp, value, doc, f, ro))
     return out
@@ -244,10 +220,3 @@ def _field_default(f: dataclasses.Field[Any]) -> Any:
     if f.default_factory is not dataclasses.MISSING:
         return f.default_factory()
     raise TypeError(f"field {f.name} has no default")
-
-
-def _docs_of(cls: type, dotted: str) -> str:
-    *path, leaf = dotted.split(".")
-    for part in path:
-        cls = typing.get_type_hints(cls)[part]
-    return attribute_docs(cls).get(leaf, "")

@@ -1,7 +1,9 @@
 """One SANGO step assembled: simulate, group the people in view, reward, observe, measure.
 
-The Gymnasium env, evaluation and rendering all step through :class:`SangoWorld`, so the
-reward, observation and metrics of a state are computed in exactly one place.
+:class:`EpisodeMeter` simulates, tracks groups and measures an episode (docs/METRICS.md) and
+nothing else; the sim node measures the graph's episodes with it. :class:`SangoWorld` adds the
+reward and the observation: the Gymnasium env, evaluation and rendering all step through it, so
+the reward, observation and metrics of a state are computed in exactly one place.
 """
 
 from __future__ import annotations
@@ -80,17 +82,22 @@ def observation_input(
     )
 
 
-class SangoWorld:
-    """Simulator + group tracker + reward + observation + per-episode statistics."""
+class EpisodeMeter:
+    """Simulator + group tracker + per-episode statistics: what measuring an episode needs.
+
+    The tracker runs with the metrics' fixed grouping (docs/METRICS.md), so an episode's
+    numbers follow one definition whatever a grouping node in the graph is set to. No reward
+    is computed here (:meth:`_step_reward` is 0; :class:`SangoWorld` prices the step)."""
 
     def __init__(
-        self, sim_cfg: SimConfig, cfg: WorldConfig | None = None, seed: int | None = None
+        self,
+        sim_cfg: SimConfig,
+        grouping_cfg: GroupingConfig | None = None,
+        seed: int | None = None,
     ) -> None:
-        self.cfg = cfg or WorldConfig()
         self.sim = Simulator(sim_cfg, seed=seed)
-        self.tracker = GroupTracker(self.cfg.grouping_cfg)
+        self.tracker = GroupTracker(grouping_cfg or GroupingConfig())
         self.stats = EpisodeStats()
-        self.last_terms = RewardTerms()
         self._start_episode()
 
     @property
@@ -110,9 +117,60 @@ class SangoWorld:
         self._track()
         self.stats = EpisodeStats(dt_s=self.sim.config.dt_s, shortest_m=self.sim.shortest_path_m)
 
-    def reset(self, seed: int | None = None) -> dict[str, NDArray[np.float32]]:
+    def reset(self, seed: int | None = None) -> None:
         self.sim.reset(seed)
         self._start_episode()
+
+    def group_distances(self) -> dict[int, float]:
+        """Visible group id -> the robot's distance to the group's hull (0 inside)."""
+        xy = self.sim.agent_xy
+        return {g.id: distance_to_hull(xy, g.hull) for g in self.groups if g.visible}
+
+    def _step_reward(self, info: StepInfo, group_dist: dict[int, float]) -> float:
+        return 0.0
+
+    def step(self, action: int) -> StepInfo:
+        """Apply a king move, track the groups, and add the step to the statistics."""
+        s = self.sim
+        before = s.agent_xy.copy()
+        info = s.step(action)
+        self._track()
+        contact = s.config.agent.radius_m + s.crowd.radius_m
+        gd = self.group_distances()
+        reward = self._step_reward(info, gd)
+        moved = float(np.hypot(*(s.agent_xy - before)))
+        agent_v = (s.agent_xy - before) / s.config.dt_s
+        view = info.in_view
+        self.stats.add(
+            reward=reward,
+            collision=info.collision,
+            moved_m=moved,
+            centre_dist=info.people_gap_m + contact,
+            gap=info.people_gap_m,
+            rel_pos=s.crowd.pos[view] - s.agent_xy,
+            rel_vel=s.crowd.vel[view] - agent_v,
+            contact_m=contact,
+            group_dist=gd,
+        )
+        if info.reached_goal:
+            self.stats.outcome = "goal"
+        elif info.timeout:
+            self.stats.outcome = "timeout"
+        return info
+
+
+class SangoWorld(EpisodeMeter):
+    """An :class:`EpisodeMeter` that also prices each step (reward) and observes it."""
+
+    def __init__(
+        self, sim_cfg: SimConfig, cfg: WorldConfig | None = None, seed: int | None = None
+    ) -> None:
+        self.cfg = cfg or WorldConfig()
+        self.last_terms = RewardTerms()
+        super().__init__(sim_cfg, self.cfg.grouping_cfg, seed)
+
+    def reset(self, seed: int | None = None) -> dict[str, NDArray[np.float32]]:  # type: ignore[override]
+        super().reset(seed)
         return self.observe()
 
     def observe(self) -> dict[str, NDArray[np.float32]]:
@@ -140,9 +198,7 @@ class SangoWorld:
                 core[list(g.core)] = True
                 boundary[list(g.boundary)] = True
         if group_dist is None:
-            group_dist = {
-                g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible
-            }
+            group_dist = self.group_distances()
         contact = s.config.agent.radius_m + s.crowd.radius_m
         return compute_reward(
             cfg,
@@ -160,32 +216,10 @@ class SangoWorld:
             group_dist_m=np.fromiter(group_dist.values(), float, len(group_dist)),
         )
 
-    def step(self, action: int) -> tuple[StepInfo, RewardTerms]:
-        s = self.sim
-        before = s.agent_xy.copy()
-        info = s.step(action)
-        self._track()
-        contact = s.config.agent.radius_m + s.crowd.radius_m
-        centre = info.people_gap_m + contact
-        gd = {g.id: distance_to_hull(s.agent_xy, g.hull) for g in self.groups if g.visible}
-        terms = self.reward_terms(info, self.cfg.reward, self.cfg.grouping, gd)
-        self.last_terms = terms
-        moved = float(np.hypot(*(s.agent_xy - before)))
-        agent_v = (s.agent_xy - before) / s.config.dt_s
-        view = info.in_view
-        self.stats.add(
-            reward=terms.total,
-            collision=info.collision,
-            moved_m=moved,
-            centre_dist=centre,
-            gap=info.people_gap_m,
-            rel_pos=s.crowd.pos[view] - s.agent_xy,
-            rel_vel=s.crowd.vel[view] - agent_v,
-            contact_m=contact,
-            group_dist=gd,
-        )
-        if info.reached_goal:
-            self.stats.outcome = "goal"
-        elif info.timeout:
-            self.stats.outcome = "timeout"
-        return info, terms
+    def _step_reward(self, info: StepInfo, group_dist: dict[int, float]) -> float:
+        self.last_terms = self.reward_terms(info, self.cfg.reward, self.cfg.grouping, group_dist)
+        return self.last_terms.total
+
+    def step(self, action: int) -> tuple[StepInfo, RewardTerms]:  # type: ignore[override]
+        info = super().step(action)
+        return info, self.last_terms

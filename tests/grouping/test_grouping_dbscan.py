@@ -16,9 +16,9 @@ from hypothesis import strategies as st
 from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
-from sango_grouping.bench import bench_grouping, crowd_points, same_partition
 from sango_grouping.config import GroupingError
 from sango_grouping.dbscan import dbscan, dbscan_sklearn
+from sango_tools.bench_grouping import bench_grouping, crowd_points, same_partition
 
 # `sango_grouping.dbscan` is the function once the package is imported; this is the module.
 dbscan_module = importlib.import_module("sango_grouping.dbscan")
@@ -299,7 +299,7 @@ def test_core_modules_import_without_rclpy_or_sklearn():
     code = (
         "import sys\n"
         "sys.modules['rclpy'] = None\n"
-        "import sango_grouping, sango_grouping.bench\n"
+        "import sango_grouping, sango_tools.bench_grouping\n"
         "assert 'sklearn' not in sys.modules, 'sklearn is imported lazily'\n"
     )
     env = os.environ | {"PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}

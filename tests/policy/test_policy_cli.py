@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-SANGO = [sys.executable, "-m", "sango_policy.cli.main"]
+SANGO = [sys.executable, "-m", "sango_tools.cli.main"]
 
 
 def sango(*args: str, timeout: float = 240) -> subprocess.CompletedProcess:

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from sango_policy.errors import PolicyError
-from sango_policy.report import results_table
+from sango_tools.report import results_table
 
 
 def _write(path, policy, grouping, metrics):

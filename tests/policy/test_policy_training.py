@@ -3,8 +3,8 @@
 import csv
 from pathlib import Path
 
-from sango_policy.plots import make_plots
 from sango_policy.training import TrainConfig, train
+from sango_tools.plots import make_plots
 
 
 def _tiny(**overrides) -> TrainConfig:

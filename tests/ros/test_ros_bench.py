@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 
 from sango_policy.models import shipped_model_path
-from sango_policy.ros_bench import run_ros_bench
-from sango_policy.ros_graph import RosGraph, grouping_node, policy_node, sim_node
+from sango_tools.ros_bench import run_ros_bench
+from sango_tools.ros_graph import RosGraph, grouping_node, policy_node, sim_node
 
 pytestmark = pytest.mark.ros
 

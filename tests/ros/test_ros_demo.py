@@ -19,8 +19,8 @@ pytestmark = pytest.mark.ros
 # Until `demo` is in the CLI REGISTRY, register it on the fly (the same parser otherwise).
 _CLI = (
     "import sys\n"
-    "from sango_policy.cli import commands, main\n"
-    "from sango_policy.cli.commands import demo, topic\n"
+    "from sango_tools.cli import commands, main\n"
+    "from sango_tools.cli.commands import demo, topic\n"
     "for r in (demo.register, topic.register):\n"
     "    if all(getattr(x, '__module__', '') != r.__module__ for x in commands.REGISTRY):\n"
     "        commands.REGISTRY.append(r)\n"

@@ -16,9 +16,9 @@ from sango_policy.metrics import summarise
 from sango_policy.models import shipped_model_path
 from sango_policy.node_observation import greedy_move
 from sango_policy.observation import ObservationConfig, build_observation, observation_space
-from sango_policy.ros_graph import RosGraph, grouping_node, policy_node, sim_node
 from sango_policy.world import SangoWorld, observation_input
 from sango_sim.scenarios import get_scenario
+from sango_tools.ros_graph import RosGraph, grouping_node, policy_node, sim_node
 
 pytestmark = pytest.mark.ros
 

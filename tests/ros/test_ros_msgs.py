@@ -283,7 +283,7 @@ def test_conversions_and_node_observation_import_without_rclpy() -> None:
         "import sango_msgs_py.scan, sango_msgs_py.odom, sango_msgs_py.grid_map\n"
         "import sango_msgs_py.obstacles, sango_msgs_py.groups, sango_msgs_py.markers\n"
         "import sango_msgs_py.commands, sango_msgs_py.episode, sango_msgs_py.parameters\n"
-        "import sango_msgs_py.qos, sango_policy.node_observation, sango_sim.nodes.config\n"
+        "import sango_msgs_py.qos, sango_policy.node_observation, sango_sim_ros.config\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr

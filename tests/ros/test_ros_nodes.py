@@ -25,7 +25,7 @@ from sango_msgs_py.obstacles import obstacles_to_msg
 from sango_msgs_py.odom import odom_from_msg, odom_to_msg
 from sango_msgs_py.qos import profile_for
 from sango_msgs_py.scan import scan_to_msg
-from sango_policy.ros_graph import (
+from sango_tools.ros_graph import (
     RosGraph,
     grouping_node,
     installed_executable,

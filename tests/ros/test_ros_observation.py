@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sango_grouping import GroupTracker
-from sango_grouping.nodes.grouping_node import group_step
+from sango_grouping_ros.grouping_node import group_step
 from sango_msgs_py.grid_map import map_from_msg
 from sango_msgs_py.groups import groups_from_msg, groups_to_msg
 from sango_msgs_py.obstacles import obstacles_from_msg
@@ -18,11 +18,11 @@ from sango_msgs_py.odom import goal_from_msg, odom_from_msg
 from sango_msgs_py.scan import scan_from_msg
 from sango_msgs_py.stamps import NS_PER_S
 from sango_policy.node_observation import StaticWorld, greedy_move
-from sango_policy.nodes.policy_node import decoded_observation_input
 from sango_policy.observation import ObservationConfig, build_observation
 from sango_policy.world import SangoWorld, WorldConfig, observation_input
-from sango_sim.nodes.sim_node import episode_messages, state_messages
+from sango_policy_ros.policy_node import decoded_observation_input
 from sango_sim.scenarios import get_scenario
+from sango_sim_ros.sim_node import episode_messages, state_messages
 
 pytestmark = pytest.mark.ros
 

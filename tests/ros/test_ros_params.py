@@ -16,9 +16,9 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
 from sango_grouping import GroupingConfig
 from sango_msgs_py.parameters import attribute_docs, specs_from_dataclass
-from sango_policy.ros_graph import RosGraph, grouping_node, policy_node, sim_node
 from sango_sim.config import SimConfig
-from sango_sim.nodes.config import SimNodeConfig
+from sango_sim_ros.config import SimNodeConfig
+from sango_tools.ros_graph import RosGraph, grouping_node, policy_node, sim_node
 
 pytestmark = pytest.mark.ros
 
@@ -160,8 +160,8 @@ def test_params_yaml_matches_the_dataclass_defaults(
     """Each shipped YAML names only real parameters, with their default values."""
     data = yaml.safe_load((ROOT / package / "config" / yaml_name).read_text())
     values = data[node]["ros__parameters"]
-    from sango_grouping.nodes.grouping_node import GroupingNodeConfig
-    from sango_policy.nodes.policy_node import PolicyNodeConfig
+    from sango_grouping_ros.grouping_node import GroupingNodeConfig
+    from sango_policy_ros.policy_node import PolicyNodeConfig
 
     specs = {
         "sim_node": specs_from_dataclass(SimNodeConfig),

@@ -9,8 +9,8 @@ from collections.abc import Iterator
 import pytest
 from test_ros_demo import sango  # tests/ros is on sys.path (rootdir-relative import)
 
-from sango_policy.cli.commands.topic import rate_report, to_yaml_lines
-from sango_policy.ros_graph import RosGraph, sim_node
+from sango_tools.cli.commands.topic import rate_report, to_yaml_lines
+from sango_tools.ros_graph import RosGraph, sim_node
 
 pytestmark = pytest.mark.ros
 

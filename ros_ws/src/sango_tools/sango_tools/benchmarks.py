@@ -1,0 +1,183 @@
+"""Benchmarks behind ``sango bench sim`` and ``sango bench train`` (they measure, then print)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from sango_sim.scenarios import get_scenario
+from sango_sim.simulator import Simulator
+
+
+def bench_sim(scenario: str, steps: int = 3000, seed: int = 0) -> dict[str, Any]:
+    """Simulator steps per second (people + LiDAR + step info), random king moves."""
+    cfg = get_scenario(scenario).config
+    sim = Simulator(cfg, seed=seed)
+    rng = np.random.default_rng(seed)
+    actions = rng.integers(9, size=steps)
+    for a in actions[:50]:  # warm-up
+        sim.step(int(a))
+    elapsed = 0.0
+    done = 0
+    while done < steps:
+        t0 = time.perf_counter()
+        n = 0
+        while done + n < steps:
+            info = sim.step(int(actions[done + n]))
+            n += 1
+            if info.reached_goal or info.timeout:
+                break
+        elapsed += time.perf_counter() - t0
+        done += n
+        sim.reset()  # resets are not counted: they rebuild flow fields once per episode
+    return {
+        "scenario": scenario,
+        "dynamic": cfg.people.n_dynamic,
+        "steps_per_s": round(steps / elapsed, 1),
+    }
+
+
+def bench_sim_scaling(sizes: tuple[int, ...] = (10, 30, 100, 300, 1000)) -> list[dict[str, Any]]:
+    """Step cost as the crowd grows, in a COG hall sized so density stays walkable."""
+    rows = []
+    base = get_scenario("cog-complex").config
+    for n in sizes:
+        side = max(25.0, float(np.sqrt(n / 0.08)))
+        cfg = replace(
+            base,
+            world=replace(base.world, width_m=side, height_m=side),
+            people=replace(base.people, n_dynamic=n),
+            agent=replace(base.agent, min_start_goal_m=min(12.0, side / 2)),
+        )
+        sim = Simulator(cfg, seed=0)
+        steps = 300 if n <= 300 else 60
+        t0 = time.perf_counter()
+        for k in range(steps):
+            info = sim.step(k % 9)
+            if info.reached_goal or info.timeout:
+                sim.reset()
+        dt = time.perf_counter() - t0
+        rows.append(
+            {"dynamic": n, "hall_m": round(side, 1), "step_us": round(1e6 * dt / steps, 1)}
+        )
+    return rows
+
+
+class _TrivialDictEnv(gym.Env):  # type: ignore[type-arg]
+    """Same spaces as the SANGO env, no work: the SB3 ceiling on this machine."""
+
+    def __init__(self, space: gym.spaces.Dict) -> None:
+        self.observation_space = space
+        self.action_space = gym.spaces.Discrete(9)
+        self._obs = {k: np.zeros(s.shape or (), dtype=np.float32) for k, s in space.spaces.items()}
+        self._t = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
+        super().reset(seed=seed)
+        self._t = 0
+        return self._obs, {}
+
+    def step(self, action: Any) -> Any:
+        self._t += 1
+        return self._obs, 0.0, False, self._t >= 200, {}
+
+
+class _Learner:
+    """An SB3 PPO with training's settings over ``n_envs`` envs, warmed up by one update;
+    :meth:`fps` times further learning on it."""
+
+    def __init__(self, make_env: Any, n_envs: int, env_processes: int) -> None:
+        import torch
+
+        from sango_policy.training import TrainConfig, make_ppo
+        from sango_policy.vec_env import sharded_vec_env
+
+        torch.set_num_threads(1)
+        c = TrainConfig()
+        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
+        try:
+            self.model = make_ppo(self.venv, c, seed=0)
+            self.model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
+        except BaseException:
+            self.venv.close()
+            raise
+
+    def fps(self, steps: int) -> float:
+        start = self.model.num_timesteps
+        t0 = time.perf_counter()
+        self.model.learn(total_timesteps=steps, reset_num_timesteps=False)
+        return float(self.model.num_timesteps - start) / (time.perf_counter() - t0)
+
+    def close(self) -> None:
+        self.venv.close()
+
+
+def _env_fps(make_env: Any, steps: int) -> float:
+    """Env steps/s with random actions and no learner: the bound PPO on top cannot pass."""
+    env = make_env()
+    env.reset(seed=0)
+    acts = np.random.default_rng(0).integers(0, 9, steps)
+    t0 = time.perf_counter()
+    for a in acts.tolist():
+        _, _, term, trunc, _ = env.step(a)
+        if term or trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def bench_train(
+    scenario: str, steps: int = 4096, env_processes: int | None = None, rounds: int = 3
+) -> dict[str, Any]:
+    """End-to-end PPO env steps/s on the scenario and on the trivial env (the ceiling); also
+    the env alone in one process (``env_only_fps``).
+
+    The two learners are built once and timed in ``rounds`` interleaved rounds of ``steps``
+    steps each (the order alternates), so a slow spell of this shared machine hits both:
+    ``ratio`` is the median of the rounds' ratios, the rates are medians, and ``rounds`` lists
+    every round. The scenario's envs are stepped by ``env_processes`` processes (default:
+    training's); the trivial env always runs in the learner's process, SB3's fastest case,
+    so the ratio is not flattered by pipe overhead on the ceiling."""
+    from sango_policy.env import SangoEnv
+    from sango_policy.observation import ObservationConfig, observation_space
+    from sango_policy.training import TrainConfig
+
+    if rounds < 1 or steps < 1:
+        raise ValueError(f"bench train: rounds and steps must be >= 1, got {rounds} and {steps}")
+    cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
+    get_scenario(scenario)
+    space = observation_space(ObservationConfig(), True)
+    train = _Learner(lambda: SangoEnv(scenario=scenario), cfg.n_envs, cfg.env_processes)
+    try:
+        ceiling = _Learner(lambda: _TrivialDictEnv(space), cfg.n_envs, 1)
+        try:
+            per_round = []
+            for r in range(rounds):
+                if r % 2 == 0:
+                    t, c = train.fps(steps), ceiling.fps(steps)
+                else:
+                    c, t = ceiling.fps(steps), train.fps(steps)
+                per_round.append({"train_fps": t, "ceiling_fps": c, "ratio": t / c})
+        finally:
+            ceiling.close()
+    finally:
+        train.close()
+    env_only = _env_fps(lambda: SangoEnv(scenario=scenario), steps)
+
+    def median(key: str) -> float:
+        return float(np.median([x[key] for x in per_round]))
+
+    return {
+        "scenario": scenario,
+        "train_fps": round(median("train_fps"), 1),
+        "ceiling_fps": round(median("ceiling_fps"), 1),
+        "ratio": round(median("ratio"), 3),
+        "env_only_fps": round(env_only, 1),
+        "env_processes": cfg.env_processes,
+        "rounds": [
+            {k: round(v, 3 if k == "ratio" else 1) for k, v in x.items()} for x in per_round
+        ],
+    }

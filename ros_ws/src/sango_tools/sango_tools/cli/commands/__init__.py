@@ -1,0 +1,25 @@
+"""One module per ``sango`` subcommand; each exposes ``register(subparsers)``."""
+
+from sango_tools.cli.commands import (
+    bench,
+    demo,
+    eval,
+    plots,
+    render,
+    report,
+    scenarios,
+    topic,
+    train,
+)
+
+REGISTRY = [
+    scenarios.register,
+    render.register,
+    eval.register,
+    train.register,
+    plots.register,
+    report.register,
+    bench.register,
+    demo.register,
+    topic.register,
+]

@@ -1,0 +1,71 @@
+"""``sango eval``: metrics over N seeded episodes (table on stdout, optional JSON/JSONL)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from sango_tools.cli.commands.world_args import add_world_args, world_config
+
+
+def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    p = sub.add_parser("eval", help="evaluate a policy over N episodes")
+    add_world_args(p)
+    p.add_argument("--episodes", type=int, default=100, help="episodes (default %(default)s)")
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the first episode; episode i uses seed + i"
+    )
+    p.add_argument(
+        "--policy",
+        default=None,
+        help="model path or greedy/astar/waypoint/predictive/random (default: the shipped model)",
+    )
+    p.add_argument("--no-grouping", action="store_true", help="the without-grouping agent")
+    p.add_argument("--json", default=None, help="write the result JSON here")
+    p.add_argument("--trajectories", default=None, help="write per-step JSONL here")
+    p.set_defaults(run=run)
+
+
+def _check_out(path: str | None, flag: str) -> None:
+    from sango_tools.cli.errors import UsageError
+
+    if path and not Path(path).resolve().parent.is_dir():
+        raise UsageError(f"{flag} {path}: directory does not exist")
+
+
+def run(args: argparse.Namespace) -> int:
+    from sango_policy.evaluation import evaluate, write_json
+    from sango_tools.cli.errors import UsageError
+
+    if args.episodes < 1:
+        raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
+    _check_out(args.json, "--json")
+    _check_out(args.trajectories, "--trajectories")
+    label, cfg = world_config(args)
+
+    def progress(k: int, outcome: str) -> None:
+        sys.stderr.write(f"\repisode {k}/{args.episodes}: {outcome:<8}")
+        sys.stderr.flush()
+
+    traj = open(args.trajectories, "w") if args.trajectories else None  # noqa: SIM115
+    try:
+        result = evaluate(
+            label, cfg, args.episodes, args.seed, args.policy, not args.no_grouping, traj, progress
+        )
+    finally:
+        if traj:
+            traj.close()
+    sys.stderr.write("\n")
+    print(
+        f"{result['scenario']}  policy={result['policy']}  grouping={result['grouping']}  "
+        f"episodes={result['episodes']}  seed={result['seed']}"
+    )
+    for k, v in result["metrics"].items():
+        print(f"  {k:<30} {v:10.3f}")
+    if args.json:
+        write_json(result, args.json)
+    else:
+        print(json.dumps(result))
+    return 0

@@ -1,0 +1,113 @@
+"""The plumbing all three SANGO nodes share (rclpy is imported only inside run_node).
+
+:func:`run_node` is the Jazzy ``main()`` pattern (``rclpy.init``; spin; on Ctrl-C or
+external shutdown destroy the node and ``try_shutdown``) with the executor a node's
+read-only ``executor`` parameter picks: ``single`` (SingleThreadedExecutor) or ``events``
+(rclpy.experimental.EventsExecutor).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from sango_sim.params import param
+
+EXECUTORS = ("single", "events")
+EVENTS_POLL_S = 0.1
+
+
+def executor_param() -> Any:
+    """The read-only ``executor`` field every node config declares (see :func:`run_node`)."""
+    return param(
+        "single",
+        "rclpy executor: single (SingleThreadedExecutor) or events (experimental EventsExecutor)",
+        choices=EXECUTORS,
+        read_only=True,
+    )
+
+
+class WarnThrottle:
+    """Warnings at most once per ``period_s`` per kind, counting the ones held back.
+
+    rclpy's ``throttle_duration_sec`` throttles per call site, so one helper logging every
+    kind of bad input would hide all kinds but the first.
+    """
+
+    def __init__(self, logger: Any, period_s: float = 2.0) -> None:
+        self.logger = logger
+        self.period_s = period_s
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def __call__(self, kind: str, text: str) -> None:
+        now = time.monotonic()
+        last = self._last.get(kind)
+        if last is not None and now - last < self.period_s:
+            self._held[kind] = self._held.get(kind, 0) + 1
+            return
+        held = self._held.pop(kind, 0)
+        self._last[kind] = now
+        self.logger.warning(
+            text + (f" ({held} more like it since the last warning)" if held else "")
+        )
+
+
+class NodeStartError(Exception):
+    """A node cannot start (invalid parameter, missing model); the message says why."""
+
+
+def make_executor(kind: str) -> Any:
+    """A fresh executor of the named kind."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    if kind == "single":
+        from rclpy.executors import SingleThreadedExecutor
+
+        return SingleThreadedExecutor()
+    raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
+
+
+def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None = None) -> int:
+    """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
+
+    Returns 0 on a normal stop and 2 when the node refused to start (the reason is logged as
+    one ``error:`` line).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=list(args) if args is not None else None)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = make_executor(node.executor_kind)
+        if node.executor_kind == "events":
+            # EventsExecutor.spin() and spin_once() without a timeout run in C++ and never
+            # see SIGINT; short spin_once calls let Python's signal handling in.
+            executor.add_node(node)
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=EVENTS_POLL_S)
+        else:
+            rclpy.spin(node, executor=executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except NodeStartError as exc:
+        rclpy.logging.get_logger(name).error(f"error: {exc}")
+        sys.stderr.flush()
+        code = 2
+    except Exception:
+        if rclpy.ok():
+            raise
+        # Shutdown (SIGINT, SIGTERM) raced with a callback that was still publishing: a
+        # normal stop, not a failure.
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,1 +1,0 @@
-"""ROS 2 node of the policy package: ``policy_node`` (see :mod:`.policy_node`)."""

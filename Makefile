@@ -6,6 +6,11 @@ STAMP := .venv/.sango-installed
 # Every Python package of the repository, bottom of the graph first (README, "Layout").
 PACKAGES := sango_sim sango_grouping sango_policy sango_msgs_py \
 	ros_ws/src/sango_sim ros_ws/src/sango_grouping ros_ws/src/sango_policy ros_ws/src/sango_tools
+# Their import packages (what mypy checks: every module, nodes and CLI included).
+MODULES := sango_sim/sango_sim sango_grouping/sango_grouping sango_policy/sango_policy \
+	sango_msgs_py/sango_msgs_py ros_ws/src/sango_sim/sango_sim_ros \
+	ros_ws/src/sango_grouping/sango_grouping_ros ros_ws/src/sango_policy/sango_policy_ros \
+	ros_ws/src/sango_tools/sango_tools
 METADATA := $(wildcard $(addsuffix /pyproject.toml,$(PACKAGES)) $(addsuffix /setup.cfg,$(PACKAGES)))
 ROS_ENV := . ros_ws/install/setup.bash &&
 
@@ -29,7 +34,7 @@ demo: ros-build
 lint: $(STAMP)
 	.venv/bin/ruff check .
 	.venv/bin/ruff format --check .
-	.venv/bin/mypy $(PACKAGES)
+	.venv/bin/mypy $(MODULES)
 
 test: $(STAMP) lint ros-build
 	$(ROS_ENV) .venv/bin/python -m pytest -q

@@ -16,13 +16,10 @@ CHECK = textwrap.dedent(
             return None
 
     sys.meta_path.insert(0, NoRos())
-    SKIP = ("nodes", "ros_graph", "ros_bench", "cli", "node_observation")
     n = 0
     for pkg in ("sango_sim", "sango_grouping", "sango_policy"):
         mod = importlib.import_module(pkg)
         for info in pkgutil.walk_packages(mod.__path__, pkg + "."):
-            if any(part in SKIP for part in info.name.split(".")):
-                continue
             importlib.import_module(info.name)
             n += 1
     assert "rclpy" not in sys.modules

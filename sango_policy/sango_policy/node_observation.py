@@ -121,10 +121,11 @@ def node_observation_input(
     lookahead_m: float,
     step_m: float = 0.0,
     dt_s: float = 0.0,
+    agent_vel: NDArray[np.float64] | None = None,
 ) -> ObservationInput:
     """The ObservationInput of one step, from decoded messages (people in message order);
     ``step_m`` and ``dt_s`` are the simulator's move length and step period (the ``moves``
-    entry needs them)."""
+    entry needs them); ``agent_vel`` is odometry's twist (the robot's last move / dt)."""
     agent = np.asarray(agent_xy, dtype=np.float64)
     pxy = np.asarray(people_xy, dtype=np.float64).reshape(-1, 2)
     pv = np.asarray(people_vel, dtype=np.float64).reshape(-1, 2)
@@ -142,6 +143,7 @@ def node_observation_input(
         groups=node_group_views(groups, member_xy, agent),
         step_m=float(step_m),
         dt_s=float(dt_s),
+        agent_vel=np.zeros(2) if agent_vel is None else np.asarray(agent_vel, dtype=np.float64),
     )
 
 

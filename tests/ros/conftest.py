@@ -1,10 +1,13 @@
-"""ROS tests start real processes on a 2-core machine; a timing miss there is retried once
-(pytest-rerunfailures) and the retry is reported in the summary, never hidden."""
+"""ROS tests start real node processes over DDS. No test is retried: a test that fails once
+fails. Readiness is waited for (graph connections, topics, services), never slept on.
 
-import pytest
+Run through `make test`, the workspace's setup.bash is sourced; run as plain `pytest`, the
+checkout's built ros_ws is used (SANGO_ROS_WS), as it would be after sourcing it.
+"""
 
+import os
+from pathlib import Path
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    for item in items:
-        if "tests/ros/" in str(item.fspath).replace("\\", "/"):
-            item.add_marker(pytest.mark.flaky(reruns=1, reruns_delay=1))
+WS = Path(__file__).resolve().parents[2] / "ros_ws"
+if (WS / "install" / "setup.bash").is_file():
+    os.environ.setdefault("SANGO_ROS_WS", str(WS))

@@ -111,6 +111,7 @@ def test_descriptors_are_served(graph: RosGraph) -> None:
 
 
 ROOT = Path(__file__).resolve().parents[2]
+BRINGUP = ROOT / "ros_ws" / "src" / "sango_bringup"
 # A model trained with observation.move_features (docs/RESULTS.md).
 MOVES_MODEL = ROOT / "docs" / "results" / "moves" / "moves-grouping.zip"
 
@@ -158,7 +159,7 @@ def test_params_yaml_matches_the_dataclass_defaults(
     package: str, node: str, yaml_name: str
 ) -> None:
     """Each shipped YAML names only real parameters, with their default values."""
-    data = yaml.safe_load((ROOT / package / "config" / yaml_name).read_text())
+    data = yaml.safe_load((BRINGUP / "params" / yaml_name).read_text())
     values = data[node]["ros__parameters"]
     from sango_grouping_ros.grouping_node import GroupingNodeConfig
     from sango_policy_ros.policy_node import PolicyNodeConfig
@@ -175,7 +176,7 @@ def test_params_yaml_matches_the_dataclass_defaults(
 
 
 def test_a_params_file_is_applied() -> None:
-    path = ROOT / "sango_grouping" / "config" / "grouping.yaml"
+    path = BRINGUP / "params" / "grouping.yaml"
     spec = grouping_node(eps_m=1.25)  # a -p override wins over the file
     spec = type(spec)(spec.package, spec.executable, spec.params, params_file=str(path))
     g = RosGraph([spec])
@@ -188,41 +189,34 @@ def test_a_params_file_is_applied() -> None:
         g.stop()
 
 
-def test_launch_files_start_the_three_executables_with_their_configs() -> None:
-    """No launch_ros here: check the launch files' structure statically."""
-    found = {}
-    for path in ROOT.glob("sango_*/launch/*.launch.py"):
-        tree = ast.parse(path.read_text())
-        assert any(
-            isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
-            for n in tree.body
-        ), path
-        for call in ast.walk(tree):
-            if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
-                kw = {k.arg: k.value for k in call.keywords}
-                found[ast.literal_eval(kw["package"])] = ast.literal_eval(kw["executable"])
+def test_the_launch_file_and_the_launcher_read_one_graph_description() -> None:
+    """No launch_ros here: check sango.launch.py statically, and the launcher's node specs
+    against graph.yaml (installed share dir)."""
+    from sango_tools.ros_graph import graph_description, node_from_graph, package_share
+
+    tree = ast.parse((BRINGUP / "launch" / "sango.launch.py").read_text())
+    assert any(
+        isinstance(n, ast.FunctionDef) and n.name == "generate_launch_description"
+        for n in tree.body
+    )
+    text = (BRINGUP / "launch" / "sango.launch.py").read_text()
+    assert '"graph.yaml"' in text and "rviz2" in text
+    graph = graph_description()
+    assert graph == yaml.safe_load((BRINGUP / "graph.yaml").read_text())
+    assert "rviz" in graph["arguments"]
+    found = {n["package"]: n["executable"] for n in graph["nodes"]}
     assert found == {
         "sango_sim": "sim_node",
         "sango_grouping": "grouping_node",
         "sango_policy": "policy_node",
     }
-    top = (ROOT / "sango_policy" / "launch" / "sango.launch.py").read_text()
-    for package, _, yaml_name in CONFIGS:
-        assert (ROOT / package / "config" / yaml_name).is_file()
-        assert (
-            yaml_name
-            in (ROOT / package / "launch")
-            .joinpath(
-                next(
-                    p.name
-                    for p in (ROOT / package / "launch").glob("*.launch.py")
-                    if p.name != "sango.launch.py"
-                )
-            )
-            .read_text()
-        )
-    for launch_file in ("sim.launch.py", "grouping.launch.py", "policy.launch.py"):
-        assert launch_file in top
+    share = package_share("sango_bringup")
+    assert share is not None and (share / "rviz" / "sango.rviz").is_file()
+    for package, node, yaml_name in CONFIGS:
+        spec = node_from_graph(node, seed=3)
+        assert (spec.package, spec.executable) == (package, node)
+        assert spec.params_file == str(share / "params" / yaml_name)
+        assert spec.params == {"seed": 3}
 
 
 def test_the_observation_parameters_default_to_the_models() -> None:

@@ -135,6 +135,7 @@ def decoded_observation_input(
     return node_observation_input(
         static,
         agent_xy=odom.xy,
+        agent_vel=odom.vel_xy,
         scan=scan.ranges,
         scan_angle_min=scan.angle_min,
         people_xy=obstacles.xy,
@@ -412,7 +413,7 @@ class PolicyNode(Node):
                 groups,
                 self.cfg.view_range_m,
                 self.obs_cfg.waypoint_lookahead_m,
-                self.step_cells * self.map.resolution_m,
+                self.step_cells * (self.map.resolution_m if self.map is not None else 0.0),
                 scan.scan_time_s or self.dt_s,
             )
             if self.model is None:

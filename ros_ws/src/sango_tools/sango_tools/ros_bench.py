@@ -46,9 +46,10 @@ def run_ros_bench(
     if policy is None:
         policy = "ppo" if shipped_model_path(scenario, True) is not None else "greedy"
     tau = cycles + WARMUP_CYCLES + 100  # one episode for the whole run where possible
+    sim_params: dict[str, Any] = {"people.n_dynamic": int(dynamic), "tau": tau}
     graph = RosGraph([
-        node_from_graph("sim_node", scenario=scenario, autostart=False, rate_hz=float(rate_hz), executor=executor,
-                 **{"people.n_dynamic": int(dynamic), "tau": tau}),
+        node_from_graph("sim_node", scenario=scenario, autostart=False, rate_hz=float(rate_hz),
+                        executor=executor, **sim_params),
         node_from_graph("grouping_node", executor=executor),
         node_from_graph("policy_node", policy=policy, scenario=scenario, executor=executor),
     ])  # fmt: skip
@@ -82,8 +83,12 @@ def run_ros_bench(
                     raise RuntimeError("sim_node refused pause_after_steps")
                 graph.call(SetBool, f"{node}/pause", SetBool.Request(data=False))  # clears stats
                 stats.clear()
+
+                def done(n: int = n) -> bool:
+                    return bool(stats.get("steps", 0) >= n and not stats["running"])
+
                 graph.wait_for(
-                    lambda n=n: stats.get("steps", 0) >= n and not stats["running"],
+                    done,
                     60.0 + 3.0 * n / rate_hz,
                     f"{n} cycles",
                 )

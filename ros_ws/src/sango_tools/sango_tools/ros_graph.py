@@ -5,10 +5,11 @@ The graph (which nodes, their packages, executables and parameter files) comes f
 ``sango.launch.py`` reads too. Installed packages are found the ROS way, on
 ``AMENT_PREFIX_PATH`` (after ``. ros_ws/install/setup.bash``), or in the workspace that
 ``SANGO_ROS_WS`` names. Each node runs the installed executable ``PREFIX/lib/PKG/EXE`` (the
-file ``ros2 run`` starts), else ``python -m`` on the node module. Every process gets ``ROS_DOMAIN_ID`` (private to this
-graph) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, its own process group, a log file,
-and (on Linux) a parent-death signal, so no node outlives its launcher. ``stop()`` sends
-SIGINT to every group, waits up to 5 s, then SIGKILLs what is left.
+file ``ros2 run`` starts), else ``python -m`` on the node module. Every process gets
+``ROS_DOMAIN_ID`` (private to this graph) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
+its own process group, a log file, and (on Linux) a parent-death signal, so no node outlives
+its launcher. ``stop()`` sends SIGINT to every group, waits up to 5 s, then SIGKILLs what is
+left.
 
 An in-process observer node (its own rclpy context on the same domain) answers graph
 questions: :meth:`RosGraph.wait_connected` returns once every node publishes and subscribes

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sango_policy.oracle import plan, replay
+from sango_policy.analysis.clairvoyant import plan, replay
 from sango_sim.scenarios import get_scenario
 
 VARIANTS = {

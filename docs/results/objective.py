@@ -32,6 +32,11 @@ OLD_MODELS = {
     False: "docs/results/paper/mosang-nogrouping.zip",
 }
 AGENTS = (  # (label, policy, agent's grouping)
+    (
+        "PPO, social objective (first run)",
+        "/tmp/train-src/runs/social-mix-nogrouping/model.zip",
+        False,
+    ),
     ("PPO, paper reward", OLD_MODELS[True], True),
     ("PPO without grouping, paper reward", OLD_MODELS[False], False),
     ("predictive planner, groups", "predictive", True),
@@ -39,8 +44,9 @@ AGENTS = (  # (label, policy, agent's grouping)
 )
 
 
-SWEEP: tuple[tuple[float, float], ...] = ()
-"""(personal_zone, group_zone) weights priced besides the presets (``--sweep``)."""
+SWEEP: tuple[tuple[float, ...], ...] = ()
+"""(personal_zone, group_zone[, zeta[, step[, contact]]]) weights priced besides the presets
+(``--sweep``, as positive costs; the rest default to the social preset's)."""
 
 
 def objectives() -> dict[str, tuple[RewardConfig, bool]]:
@@ -52,10 +58,23 @@ def objectives() -> dict[str, tuple[RewardConfig, bool]]:
         "social, grouping": (social, True),
         "social, without grouping": (social, False),
     }
-    for wp, wg in SWEEP:
-        cfg = replace(social, personal_zone=-wp, group_zone=-wg)
-        out[f"social {wp:g}/{wg:g}, grouping"] = (cfg, True)
-        out[f"social {wp:g}/{wg:g}, without grouping"] = (cfg, False)
+    for w in SWEEP:
+        wp, wg = w[0], w[1]
+        zeta = w[2] if len(w) > 2 else social.zeta
+        step = -w[3] if len(w) > 3 else social.step
+        contact = -w[4] if len(w) > 4 else social.collision_person
+        cfg = replace(
+            social,
+            personal_zone=-wp,
+            group_zone=-wg,
+            zeta=zeta,
+            step=step,
+            collision_person=contact,
+            collision_core=contact,
+        )
+        tag = "/".join(f"{x:g}" for x in w)
+        out[f"social {tag}, grouping"] = (cfg, True)
+        out[f"social {tag}, without grouping"] = (cfg, False)
     return out
 
 
@@ -106,8 +125,9 @@ def main() -> int:
         "--sweep",
         nargs="*",
         default=[],
-        metavar="WP/WG",
-        help="also price the social objective with these personal/group zone weights",
+        metavar="WP/WG[/ZETA[/STEP[/CONTACT]]]",
+        help="also price the social objective with these personal/group zone weights (and "
+        "progress weight zeta, step cost, contact cost)",
     )
     args = ap.parse_args()
     global SWEEP

@@ -9,8 +9,8 @@ from typing import Any
 
 from sango_sim.config import SimConfig
 
-from .agents.baselines import AstarAgent, GreedyAgent, RandomAgent, WaypointAgent
 from .agents.ppo import PpoAgent, model_observation_config
+from .agents.registry import PLANNED, planned_label
 from .errors import PolicyError
 from .metrics import EpisodeStats
 from .models import shipped_model_path
@@ -45,19 +45,8 @@ def make_agent(
             policy = default_fallback
         else:
             policy = str(path)
-    if policy == "random":
-        return RandomAgent(seed), "random"
-    if policy == "greedy":
-        return GreedyAgent(), "greedy"
-    if policy == "astar":
-        return AstarAgent(), "astar"
-    if policy == "waypoint":
-        return WaypointAgent(), "waypoint"
-    if policy == "predictive":
-        from .oracle import PredictiveAgent
-
-        label = "predictive (groups)" if grouping else "predictive"
-        return PredictiveAgent(groups=grouping), label
+    if policy in PLANNED:
+        return PLANNED[policy](grouping, seed), planned_label(policy, grouping)
     obs_cfg = model_observation_config(policy)
     return PpoAgent(policy, observation_space(obs_cfg, grouping), observation=obs_cfg), Path(
         policy

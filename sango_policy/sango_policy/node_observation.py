@@ -11,14 +11,12 @@ caster on the same grid), the waypoint along the static shortest path (the same
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sango_grouping.groups import Group
-from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.config import LidarConfig
 from sango_sim.planning.goal_path import GoalPath
 from sango_sim.sensors import Lidar
@@ -145,36 +143,3 @@ def node_observation_input(
         dt_s=float(dt_s),
         agent_vel=np.zeros(2) if agent_vel is None else np.asarray(agent_vel, dtype=np.float64),
     )
-
-
-def greedy_move(
-    inp: ObservationInput,
-    range_max_m: float,
-    clearance_m: float,
-    cone_rad: float = math.radians(10),
-) -> int:
-    """The fallback policy: the king move best aligned with the waypoint whose scan cone is
-    clear for ``clearance_m``; STAY when none is.
-
-    Used by the policy node (``policy:=greedy``) when no trained model is available.
-    """
-    a = np.asarray(inp.agent_xy, dtype=float)
-    target = np.asarray(inp.waypoint_xy, dtype=float) - a
-    if float(np.hypot(*target)) < 1e-9:
-        target = np.asarray(inp.goal_xy, dtype=float) - a
-    if float(np.hypot(*target)) < 1e-9:
-        return STAY
-    dirs = KING_MOVES[:8].astype(float)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    order = np.argsort(-(dirs @ (target / np.hypot(*target))), kind="stable")
-    scan = np.asarray(inp.scan, dtype=float)
-    scan = np.where(np.isfinite(scan), scan, range_max_m)
-    n = len(scan)
-    inc = 2 * math.pi / n
-    beam_angles = inp.scan_angle_min + np.arange(n) * inc
-    for k in order[:3]:  # never turn more than 90 degrees away from the waypoint
-        ang = math.atan2(dirs[k, 1], dirs[k, 0])
-        diff = np.abs((beam_angles - ang + math.pi) % (2 * math.pi) - math.pi)
-        if scan[diff <= cone_rad].min(initial=range_max_m) > clearance_m:
-            return int(k)
-    return STAY

@@ -42,8 +42,9 @@ def collect_demos(
     which knows the people's future). The last two minimise personal-zone discomfort plus
     ``step_cost`` per step and, with ``grouping``, group-zone discomfort too, so each agent
     is shown what its own reward asks for."""
+    from .agents.predictive import PredictiveAgent
+    from .analysis.clairvoyant import plan
     from .env import scenario_config_with
-    from .oracle import PredictiveAgent, plan
 
     if demonstrator not in ("waypoint", "predictive", "clairvoyant"):
         raise ValueError(

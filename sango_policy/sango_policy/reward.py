@@ -13,8 +13,9 @@ and a core member's collision counts as an ordinary person collision.
 Two presets (:data:`REWARD_PRESETS`): ``paper`` is equation 1 as published (the dataclass
 defaults); ``social`` is the training objective of the shipped models. It adds two zone terms
 that price the discomfort metric's depths (docs/METRICS.md: personal zone 1.2 m, group zone
-1.5 m around the hull) and ends a training episode at contact with a person, at a cost near
-the timeout's, as CrowdNav, CrowdNav++ and Arena-Rosnav do. Why these weights:
+1.5 m around the hull), ends a training episode at contact with a person (as CrowdNav,
+CrowdNav++ and Arena-Rosnav do), and pays progress and time at a rate that makes stalling
+cost (at gamma 0.97 a timeout 300 steps away is worth nothing today). Why these weights:
 docs/results/objective.py and docs/SOCIAL.md.
 """
 
@@ -31,7 +32,7 @@ from sango_sim.params import param, validate_fields
 
 PERSONAL_WEIGHT = 150.0
 """The social preset's price of one unit of personal-zone depth per step (docs/SOCIAL.md)."""
-GROUP_WEIGHT = 2000.0
+GROUP_WEIGHT = 3000.0
 """The social preset's price of one unit of group-zone depth per step (docs/SOCIAL.md)."""
 
 
@@ -166,10 +167,12 @@ def compute_reward(
 
 
 SOCIAL = RewardConfig(
-    collision_person=-2500.0,
-    collision_core=-2500.0,
+    collision_person=-1000.0,
+    collision_core=-1000.0,
     personal_zone=-PERSONAL_WEIGHT,
     group_zone=-GROUP_WEIGHT,
+    zeta=200.0,
+    step=-10.0,
     contact_ends=True,
 )
 REWARD_PRESETS: dict[str, RewardConfig] = {"paper": RewardConfig(), "social": SOCIAL}

@@ -11,6 +11,7 @@ import csv
 import json
 import os
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -131,14 +132,74 @@ class _EpisodeLogger:
         self.f.close()
 
 
-def _atomic_save(model: Any, path: Path, observation: ObservationConfig) -> None:
-    """Write the model zip, with its ObservationConfig recorded in it, then rename it in place."""
+NORMALIZER_ENTRY = "sango_vecnormalize.json"
+"""The zip entry in which training records the reward normaliser's state (JSON, no pickle)
+next to the model it goes with: in the same file, so one rename replaces both."""
+
+
+def _atomic_save(
+    model: Any, path: Path, observation: ObservationConfig, normalizer: Any | None = None
+) -> None:
+    """Write the model zip, with its ObservationConfig and (given the run's VecNormalize) the
+    reward normaliser's state recorded in it, then rename it in place."""
+    import zipfile
+
     from .agents.ppo import save_observation_config
 
     tmp = path.with_suffix(".tmp.zip")
     model.save(tmp)
     save_observation_config(tmp, observation)
+    if normalizer is not None:
+        state = _normalizer_state(normalizer, model.num_timesteps)
+        with zipfile.ZipFile(tmp, "a") as z:
+            z.writestr(NORMALIZER_ENTRY, json.dumps(state, indent=1))
     os.replace(tmp, path)
+
+
+def _normalizer_state(vn: Any, num_timesteps: int) -> dict[str, Any]:
+    """What VecNormalize's reward path (``_update_reward``, ``normalize_reward``) reads.
+    Python floats: JSON writes them with ``repr``, so they read back bit for bit."""
+    return {
+        "num_timesteps": int(num_timesteps),
+        "ret_rms": {
+            "mean": float(vn.ret_rms.mean),
+            "var": float(vn.ret_rms.var),
+            "count": float(vn.ret_rms.count),
+        },
+        "returns": [float(r) for r in vn.returns],
+        "gamma": float(vn.gamma),
+        "epsilon": float(vn.epsilon),
+        "clip_reward": float(vn.clip_reward),
+    }
+
+
+def _restore_normalizer(path: Path, vn: Any) -> bool:
+    """Put the reward-normaliser state recorded in the zip ``path`` into the VecNormalize
+    ``vn``; False when the zip has none (checkpoints from before it was recorded), PolicyError
+    naming the file when the record is bad. ``returns`` (the running discounted return of each
+    env's episode in progress) is restored too, although SB3's reset of the envs at the start of
+    a resumed ``learn`` zeroes it: the episodes in progress are not resumed."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            if NORMALIZER_ENTRY not in z.namelist():
+                return False
+            state = json.loads(z.read(NORMALIZER_ENTRY))
+        rms = state["ret_rms"]
+        mean, var, count = (float(rms[k]) for k in ("mean", "var", "count"))
+        returns = np.array([float(r) for r in state["returns"]], dtype=np.float64)
+        gamma, epsilon, clip = (float(state[k]) for k in ("gamma", "epsilon", "clip_reward"))
+    except (OSError, zipfile.BadZipFile, ValueError, KeyError, TypeError) as exc:
+        raise PolicyError(
+            f"{path}: bad {NORMALIZER_ENTRY} ({type(exc).__name__}: {exc})"
+        ) from None
+    vn.ret_rms.mean = np.array(mean, dtype=np.float64)
+    vn.ret_rms.var = np.array(var, dtype=np.float64)
+    vn.ret_rms.count = count
+    vn.returns = returns if returns.shape == (vn.num_envs,) else np.zeros(vn.num_envs)
+    vn.gamma, vn.epsilon, vn.clip_reward = gamma, epsilon, clip
+    return True
 
 
 def make_vec_env(
@@ -218,9 +279,11 @@ def train(
     values applied to every training scenario (and the demonstrations). A resumed run without
     them keeps what its run.json recorded; so does ``observation`` (default: ObservationConfig's
     defaults; without a run.json, what the checkpoint records). Every model zip written records
-    its ObservationConfig (:func:`agents.ppo.model_observation_config` reads it back)."""
+    its ObservationConfig (:func:`agents.ppo.model_observation_config` reads it back); with
+    ``cfg.normalize_reward``, the checkpoints and the final model also record the reward
+    normaliser's state (:data:`NORMALIZER_ENTRY`), which a resumed run restores. Checkpoints are
+    loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -265,8 +328,22 @@ def train(
         if not cand.is_file():
             raise PolicyError(f"{cand}: no checkpoint to resume from")
         start_from = cand
+    normalizer = venv if cfg.normalize_reward else None
     if start_from is not None:
-        model = PPO.load(start_from, env=venv, device="cpu")
+        from .agents.ppo import load_ppo
+
+        try:
+            model = load_ppo(start_from, env=venv)  # never unpickles anything from the file
+            restored = normalizer is None or _restore_normalizer(start_from, normalizer)
+        except BaseException:
+            venv.close()  # its env processes
+            raise
+        if not restored:
+            warnings.warn(
+                f"{start_from}: no reward-normaliser state recorded (a checkpoint from before "
+                "it was); the resumed run starts its reward scaling afresh",
+                stacklevel=2,
+            )
         model.tensorboard_log = str(out / "tb")
     else:
         model = make_ppo(venv, cfg, seed, tensorboard_log=str(out / "tb"))
@@ -336,7 +413,7 @@ def train(
                         self.logger.record_mean(f"sango/{k}", m[k])
             n = self.num_timesteps
             if n // every != (n - self.training_env.num_envs) // every:
-                _atomic_save(self.model, ckpt, obs_cfg)
+                _atomic_save(self.model, ckpt, obs_cfg, normalizer)
                 log.f.flush()
             return True
 
@@ -352,8 +429,7 @@ def train(
     finally:
         log.close()
         venv.close()
-    _atomic_save(model, ckpt, obs_cfg)
+    _atomic_save(model, ckpt, obs_cfg, normalizer)
     final = out / "model.zip"
-    _atomic_save(model, final, obs_cfg)
-    np.save(out / "done.npy", np.array([model.num_timesteps]))
+    _atomic_save(model, final, obs_cfg, normalizer)
     return final

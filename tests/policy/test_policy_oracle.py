@@ -6,10 +6,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sango_policy.agents.baselines import GreedyAgent, WaypointAgent
+from sango_policy.agents.baselines import WaypointAgent
+from sango_policy.agents.greedy import GreedyAgent
+from sango_policy.agents.predictive import PredictiveAgent
+from sango_policy.analysis.clairvoyant import plan, replay
 from sango_policy.episode import run_episode
 from sango_policy.errors import PolicyError
-from sango_policy.oracle import PredictiveAgent, plan, replay
 from sango_policy.pretrain import collect_demos
 from sango_policy.world import SangoWorld, WorldConfig
 from sango_sim.scenarios import get_scenario

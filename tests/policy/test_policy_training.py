@@ -21,9 +21,9 @@ def test_train_resume_and_plot(tmp_path) -> None:
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert rows and {"discomfort", "group_intrusion_pct", "return"} <= set(rows[0])
     train(("cog-simple",), True, 512, 0, out, cfg, resume=out, progress=False)
-    from stable_baselines3 import PPO
+    from sango_policy.agents.ppo import load_ppo
 
-    assert PPO.load(out / "model.zip").num_timesteps >= 512
+    assert load_ppo(out / "model.zip").num_timesteps >= 512
     pngs = make_plots(tmp_path, tmp_path / "fig")
     assert all(p.stat().st_size > 0 for p in pngs)
 
@@ -127,3 +127,80 @@ def test_model_observation_record_old_and_bad(tmp_path) -> None:
     for bad in (b"not json", b"[1, 2]", b'{"k_people": 0}', b'{"no_such_field": 1}'):
         with pytest.raises(PolicyError, match=r"bad\.zip"):
             model_observation_config(rewrite("bad.zip", bad))
+
+
+def _normalizer(path: Path) -> dict:
+    import json
+    import zipfile
+
+    from sango_policy.training import NORMALIZER_ENTRY
+
+    with zipfile.ZipFile(path) as z:
+        return json.loads(z.read(NORMALIZER_ENTRY))
+
+
+def test_resume_keeps_the_reward_normaliser(tmp_path) -> None:
+    """A run stopped at its checkpoint after N steps and resumed to 2N continues the reward
+    normaliser the checkpoint recorded (JSON in the zip, no pickle).
+
+    Equal to the uninterrupted 2N run: num_timesteps, the number of updates, and the
+    normaliser's count (the env steps it has seen: without the restore, the resumed run's
+    would be N + 1e-4 instead of 2N + 1e-4); and resuming with no steps left writes back the
+    checkpoint's statistics bit for bit. Not equal, by design of an SB3 resume, and so not
+    compared: the policy parameters and the normaliser's mean/var after 2N. The resumed
+    ``learn`` resets the envs (the episodes in progress at the checkpoint are dropped, their
+    running returns zeroed, and the re-made envs, seeded as at the run's start, replay their
+    episodes from the beginning), and ``PPO.load`` re-seeds the RNGs with the run's seed, so
+    the rollouts after N differ from the uninterrupted run's."""
+    import zipfile
+
+    import pytest
+
+    from sango_policy.agents.ppo import load_ppo
+    from sango_policy.errors import PolicyError
+
+    n = 128  # one rollout of 2 envs x 64 steps
+    cfg = _tiny(checkpoint_every=n, bc_demo_steps=0, env_processes=1)
+    stopped, straight = tmp_path / "stopped", tmp_path / "straight"
+    train(("cog-simple",), True, n, 0, stopped, cfg, progress=False)
+    assert not (stopped / "done.npy").exists()
+    at_n = _normalizer(stopped / "checkpoint.zip")
+    assert at_n == _normalizer(stopped / "model.zip")
+    assert at_n["num_timesteps"] == n and at_n["ret_rms"]["count"] == n + 1e-4
+    assert at_n["ret_rms"]["var"] != 1.0  # not the fresh statistics
+
+    # No steps left: what the resume restored is what it saves (the env reset zeroes returns).
+    train(("cog-simple",), True, n, 0, tmp_path / "again", cfg, resume=stopped, progress=False)
+    again = _normalizer(tmp_path / "again" / "model.zip")
+    assert again == {**at_n, "returns": [0.0, 0.0]}
+
+    train(("cog-simple",), True, 2 * n, 0, stopped, cfg, resume=stopped, progress=False)
+    train(("cog-simple",), True, 2 * n, 0, straight, cfg, progress=False)
+    resumed, uninterrupted = load_ppo(stopped / "model.zip"), load_ppo(straight / "model.zip")
+    assert resumed.num_timesteps == uninterrupted.num_timesteps == 2 * n
+    assert resumed._n_updates == uninterrupted._n_updates == 2
+    a, b = _normalizer(stopped / "model.zip"), _normalizer(straight / "model.zip")
+    assert a["ret_rms"]["count"] == b["ret_rms"]["count"] == 2 * n + 1e-4
+    assert {k: a[k] for k in ("gamma", "epsilon", "clip_reward")} == {
+        k: b[k] for k in ("gamma", "epsilon", "clip_reward")
+    }
+
+    # A checkpoint from before the record resumes with a warning; a bad record is an error.
+    with zipfile.ZipFile(stopped / "checkpoint.zip") as z:
+        entries = {name: z.read(name) for name in z.namelist()}
+    for name, record, expect in (("old", None, "warn"), ("bad", b'{"ret_rms": 1}', "error")):
+        d = tmp_path / name
+        d.mkdir()
+        (d / "run.json").write_bytes((stopped / "run.json").read_bytes())
+        with zipfile.ZipFile(d / "checkpoint.zip", "w") as z:
+            for e, data in entries.items():
+                if e != "sango_vecnormalize.json":
+                    z.writestr(e, data)
+            if record is not None:
+                z.writestr("sango_vecnormalize.json", record)
+        if expect == "warn":
+            with pytest.warns(UserWarning, match="reward-normaliser"):
+                train(("cog-simple",), True, 2 * n, 0, d, cfg, resume=d, progress=False)
+        else:
+            with pytest.raises(PolicyError, match=r"bad/checkpoint\.zip.*sango_vecnormalize"):
+                train(("cog-simple",), True, 2 * n, 0, d, cfg, resume=d, progress=False)

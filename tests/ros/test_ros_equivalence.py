@@ -12,9 +12,9 @@ from std_msgs.msg import String
 from std_srvs.srv import SetBool
 
 from sango_msgs_py import names
+from sango_policy.agents.greedy import greedy_move
 from sango_policy.metrics import summarise
 from sango_policy.models import shipped_model_path
-from sango_policy.node_observation import greedy_move
 from sango_policy.observation import ObservationConfig, build_observation, observation_space
 from sango_policy.world import SangoWorld, observation_input
 from sango_sim.scenarios import get_scenario
@@ -25,10 +25,9 @@ pytestmark = pytest.mark.ros
 SCENARIO, SEED = "env-1", 4
 
 
-def _in_process(model: Any) -> dict[str, Any]:
+def _in_process(model: Any, obs_cfg: ObservationConfig) -> dict[str, Any]:
     cfg = get_scenario(SCENARIO).config
     world = SangoWorld(cfg, seed=SEED)
-    obs_cfg = ObservationConfig()
     while True:
         inp = observation_input(world.sim, world.groups)
         if model is None:
@@ -40,7 +39,10 @@ def _in_process(model: Any) -> dict[str, Any]:
             return {
                 "outcome": world.stats.outcome,
                 "steps": world.stats.steps,
-                "metrics": summarise([world.stats]),
+                # The graph measures episodes without the training reward.
+                "metrics": {
+                    k: v for k, v in summarise([world.stats]).items() if k != "total_reward"
+                },
             }
 
 
@@ -48,12 +50,14 @@ def test_ros_episode_equals_in_process_episode() -> None:
     path = shipped_model_path(SCENARIO, True)
     model = None
     policy: dict[str, Any] = {"policy": "greedy"}
+    obs_cfg = ObservationConfig()
     if path is not None:
-        from sango_policy.agents.ppo import load_model
+        from sango_policy.agents.ppo import load_model, model_observation_config
 
-        model = load_model(path, observation_space(ObservationConfig(), True))
+        obs_cfg = model_observation_config(path)
+        model = load_model(path, observation_space(obs_cfg, True))
         policy = {"policy": "ppo", "scenario": SCENARIO}
-    expected = _in_process(model)
+    expected = _in_process(model, obs_cfg)
     # Lockstep with a slow fallback pace: every step waits for its command (up to 1 s) and
     # the policy waits for every step's groups (up to 5 s), so nothing falls back to STAY.
     g = RosGraph(

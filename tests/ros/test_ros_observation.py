@@ -17,7 +17,8 @@ from sango_msgs_py.obstacles import obstacles_from_msg
 from sango_msgs_py.odom import goal_from_msg, odom_from_msg
 from sango_msgs_py.scan import scan_from_msg
 from sango_msgs_py.stamps import NS_PER_S
-from sango_policy.node_observation import StaticWorld, greedy_move
+from sango_policy.agents.greedy import greedy_move
+from sango_policy.node_observation import StaticWorld
 from sango_policy.observation import ObservationConfig, build_observation
 from sango_policy.world import SangoWorld, WorldConfig, observation_input
 from sango_policy_ros.policy_node import decoded_observation_input

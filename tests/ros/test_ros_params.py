@@ -15,7 +15,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 
 from sango_grouping import GroupingConfig
-from sango_msgs_py.parameters import attribute_docs, specs_from_dataclass
+from sango_msgs_py.parameters import specs_from_dataclass
 from sango_sim.config import SimConfig
 from sango_sim_ros.config import SimNodeConfig
 from sango_tools.ros_graph import RosGraph, grouping_node, policy_node, sim_node
@@ -66,8 +66,20 @@ def test_specs_follow_the_dataclasses() -> None:
     assert d.floating_point_range[0].from_value == 0.0 and "> 0.0" in d.additional_constraints
     node = {s.name: s for s in specs_from_dataclass(SimNodeConfig)}
     assert "env-1" in node["scenario"].descriptor().additional_constraints
-    docs = attribute_docs(GroupingConfig)
-    assert docs["eps_m"].startswith("DBSCAN neighbourhood radius")
+    grouping = {s.name: s for s in specs_from_dataclass(GroupingConfig)}
+    assert grouping["eps_m"].doc.startswith("DBSCAN neighbourhood radius")
+
+
+def test_a_field_without_param_metadata_is_refused() -> None:
+    """One config convention: every field is declared with sango_sim.params.param."""
+    from dataclasses import dataclass
+
+    @dataclass(frozen=True)
+    class Plain:
+        x: float = 1.0
+
+    with pytest.raises(TypeError, match=r"Plain\.x is not declared"):
+        specs_from_dataclass(Plain)
 
 
 def test_runtime_rejections_name_the_parameter(graph: RosGraph) -> None:

@@ -1,5 +1,2 @@
-"""Things that choose king moves: the PPO agent and the non-learning baselines."""
-
-from .baselines import AstarAgent, GreedyAgent, RandomAgent, WaypointAgent
-
-__all__ = ["AstarAgent", "GreedyAgent", "RandomAgent", "WaypointAgent"]
+"""Things that choose king moves, behind one protocol (:mod:`.protocol`): the PPO agent, the
+planners and the non-learning baselines; :mod:`.registry` resolves their names."""

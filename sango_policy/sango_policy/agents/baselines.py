@@ -1,4 +1,4 @@
-"""Non-learning baselines: random, greedy (straight to the goal) and A* (replanning)."""
+"""Non-learning baselines: random, A* (replanning) and waypoint following."""
 
 from __future__ import annotations
 
@@ -54,28 +54,6 @@ class RandomAgent:
 
     def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
         return int(self.rng.integers(9))
-
-
-class GreedyAgent:
-    """Straight at the goal; takes the best-aligned safe move, stops when none is safe."""
-
-    name = "greedy"
-
-    def __init__(self, margin_m: float = 0.1) -> None:
-        self.margin_m = margin_m
-
-    def reset(self, sim: Simulator) -> None:
-        pass
-
-    observation = None
-
-    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
-        sim = world.sim
-        v = sim.goal_xy - sim.agent_xy
-        for a in _ranked_moves(sim, sim.goal_xy)[:3]:
-            if np.dot(KING_MOVES[a], v) > 0 and _safe(sim, a, self.margin_m):
-                return a
-        return STAY
 
 
 class AstarAgent:

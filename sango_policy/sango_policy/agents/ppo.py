@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+import base64
+import io
 import json
+import pickle
+import pickletools
+import re
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
@@ -12,28 +17,19 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from sango_sim.actions import N_ACTIONS
 from sango_sim.errors import ConfigError
 from sango_sim.params import from_dict
 
 from ..errors import PolicyError
-from ..observation import ObservationConfig
+from ..observation import ObservationConfig, observation_space
 
 
 def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
-    """Load a PPO zip and check its observation space matches ``expected``; errors name both."""
-    import torch
-    from stable_baselines3 import PPO
-
-    torch.set_num_threads(1)
+    """Load a PPO zip (:func:`load_ppo`: nothing in it is unpickled) and check its observation
+    space matches ``expected``; errors name both."""
     p = Path(path)
-    if not p.is_file():
-        raise PolicyError(f"{p}: model file not found")
-    if not zipfile.is_zipfile(p):
-        raise PolicyError(f"{p}: not a Stable-Baselines3 model (not a zip file)")
-    try:
-        model = PPO.load(p, device="cpu")
-    except Exception as exc:  # SB3 raises many types for corrupt archives
-        raise PolicyError(f"{p}: cannot load model ({type(exc).__name__}: {exc})") from None
+    model = load_ppo(p)
     got = model.observation_space
     if not isinstance(got, gym.spaces.Dict) or set(got.spaces) != set(expected.spaces):
         have = sorted(got.spaces) if isinstance(got, gym.spaces.Dict) else got
@@ -47,6 +43,172 @@ def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
                 f"{p}: observation {k!r} has shape {got.spaces[k].shape}, env has {sp.shape}"
             )
     return model
+
+
+def load_ppo(path: str | Path, env: Any = None) -> Any:
+    """``PPO.load(path, env=env, device="cpu")`` without unpickling anything from the file.
+
+    SB3 keeps the objects it cannot write as JSON (policy class, spaces, schedules, ...)
+    cloudpickled in the zip's ``data`` entry, and unpickling a crafted zip runs its code. Here
+    every such entry is rebuilt from trusted parts (:func:`_rebuild_serialized`) and handed to
+    SB3 as ``custom_objects``, which SB3 uses *instead of* deserialising the entry; an entry
+    that cannot be rebuilt is a PolicyError naming the file and the entry, raised before SB3
+    reads the file. The file is read once: SB3 loads the very bytes that were checked. The
+    tensors (``*.pth``) are read by SB3 with ``torch.load(..., weights_only=True)``."""
+    import torch
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    p = Path(path)
+    if not p.is_file():
+        raise PolicyError(f"{p}: model file not found")
+    raw = p.read_bytes()
+    try:
+        with zipfile.ZipFile(io.BytesIO(raw)) as z:
+            data = json.loads(z.read("data"))
+            if not isinstance(data, dict):
+                raise ValueError("the 'data' entry is not a JSON object")
+            obs_cfg = _zip_observation_config(z, p)
+    except PolicyError:
+        raise
+    except zipfile.BadZipFile:
+        raise PolicyError(f"{p}: not a Stable-Baselines3 model (not a zip file)") from None
+    except Exception as exc:
+        raise PolicyError(f"{p}: not a Stable-Baselines3 model ({_one_line(exc)})") from None
+    custom = _rebuild_serialized(p, data, obs_cfg)
+    try:
+        return PPO.load(io.BytesIO(raw), env=env, device="cpu", custom_objects=custom)
+    except Exception as exc:  # SB3 raises many types for corrupt archives
+        raise PolicyError(f"{p}: cannot load model ({_one_line(exc)})") from None
+
+
+def _one_line(exc: Exception) -> str:
+    """``exc`` as one line: the CLI's ``error:`` line shows only the first one. For torch's
+    (long, multi-line) refusal of a ``*.pth`` entry that holds more than tensors, its reason."""
+    lines = [ln.strip() for ln in re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).splitlines()]
+    lines = [ln for ln in lines if ln]
+    if isinstance(exc, pickle.UnpicklingError):
+        why = next((ln for ln in lines if "WeightsUnpickler error:" in ln), None)
+        if why is not None:
+            why = why.split("WeightsUnpickler error:", 1)[1].split(". ", 1)[0].strip()
+            return (
+                f"a tensor entry holds more than tensors, refused by weights_only loading: {why}"
+            )
+    return f"{type(exc).__name__}: {lines[0] if lines else ''}"
+
+
+_POLICY_CLASSES = {("stable_baselines3.common.policies", "MultiInputActorCriticPolicy")}
+"""The policy classes a model zip may name (SB3's ``MultiInputPolicy`` is this one)."""
+_ROLLOUT_BUFFER_CLASSES = {("stable_baselines3.common.buffers", "DictRolloutBuffer")}
+_RESET_ON_LOAD = (
+    "_last_obs",
+    "_last_original_obs",
+    "_last_episode_starts",
+    "ep_info_buffer",
+    "ep_success_buffer",
+)
+"""Rollout state that SB3 rebuilds when it is ``None`` as ``learn`` starts (the env is reset,
+the episode-info windows start empty); predicting never uses it."""
+_CONSTANT_SCHEDULE = re.compile(r"ConstantSchedule\(val=([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)\)")
+_BOX_SHAPE = re.compile(r"'(\w+)': Box\([^()]*\(([\d, ]*)\)")
+_PICKLE_BOOKKEEPING = {"PROTO", "FRAME", "MEMOIZE", "PUT", "BINPUT", "LONG_BINPUT", "STOP"}
+
+
+def _pickled_global(blob: object) -> tuple[str, str] | None:
+    """(module, name) when the base64 pickle ``blob`` is nothing but a reference to an
+    importable global (how cloudpickle writes an importable class), else None. The opcodes are
+    only parsed (``pickletools.genops``), never executed."""
+    try:
+        ops = [
+            (op.name, arg)
+            for op, arg, _ in pickletools.genops(base64.b64decode(str(blob)))
+            if op.name not in _PICKLE_BOOKKEEPING
+        ]
+    except Exception:
+        return None
+    names = [name for name, _ in ops]
+    if names == ["GLOBAL"]:
+        module, _, name = str(ops[0][1]).partition(" ")
+        return module, name
+    if names in (
+        ["SHORT_BINUNICODE"] * 2 + ["STACK_GLOBAL"],
+        ["BINUNICODE"] * 2 + ["STACK_GLOBAL"],
+    ):
+        return str(ops[0][1]), str(ops[1][1])
+    return None
+
+
+def _rebuild_serialized(
+    p: Path, data: dict[str, Any], obs_cfg: ObservationConfig
+) -> dict[str, Any]:
+    """``custom_objects`` for ``PPO.load``: a trusted replacement for every cloudpickled entry
+    of the zip's ``data``, built from the project's own code and the JSON text SB3 writes next
+    to each pickle; PolicyError naming ``p`` and the entry for one it cannot rebuild.
+
+    - ``policy_class``, ``rollout_buffer_class``: from a fixed registry, when the pickle is a
+      bare reference to a registered class (parsed, not run);
+    - ``observation_space``: ``observation_space(obs_cfg, grouping)``, grouping when the
+      recorded space has a ``groups`` key; its keys and shapes must be the recorded ones;
+    - ``action_space``: ``Discrete(N_ACTIONS)``;
+    - ``lr_schedule``: constant ``learning_rate`` (SB3 rebuilds it from that anyway);
+      ``clip_range``, ``clip_range_vf``: the constant the recorded ``ConstantSchedule`` shows;
+    - the rollout state in ``_RESET_ON_LOAD``: ``None``."""
+    from stable_baselines3.common.buffers import DictRolloutBuffer
+    from stable_baselines3.common.policies import MultiInputActorCriticPolicy
+    from stable_baselines3.common.utils import FloatSchedule
+
+    def refuse(key: str, why: str) -> PolicyError:
+        return PolicyError(f"{p}: cannot load model: entry {key!r} {why}; refusing to unpickle it")
+
+    custom: dict[str, Any] = {}
+    for key, entry in data.items():
+        if not (isinstance(entry, dict) and ":serialized:" in entry):
+            continue  # plain JSON: SB3 reads it as it is
+        kind = entry.get(":type:")
+        if key in ("policy_class", "rollout_buffer_class"):
+            known = _POLICY_CLASSES if key == "policy_class" else _ROLLOUT_BUFFER_CLASSES
+            if _pickled_global(entry[":serialized:"]) not in known:
+                raise refuse(key, f"is not one of the known classes {sorted(known)}")
+            custom[key] = (
+                MultiInputActorCriticPolicy if key == "policy_class" else DictRolloutBuffer
+            )
+        elif key == "observation_space":
+            spaces = entry.get("spaces")
+            if kind != "<class 'gymnasium.spaces.dict.Dict'>" or not isinstance(spaces, str):
+                raise refuse(key, f"is not a recorded gymnasium Dict space (a {kind})")
+            space = observation_space(obs_cfg, "'groups'" in spaces)
+            recorded = {
+                k: tuple(int(n) for n in shape.split(",") if n.strip())
+                for k, shape in _BOX_SHAPE.findall(spaces)
+            }
+            rebuilt = {k: sp.shape for k, sp in space.spaces.items()}
+            if recorded != rebuilt:
+                raise refuse(
+                    key, f"has the shapes {recorded}, the model's observation config {rebuilt}"
+                )
+            custom[key] = space
+        elif key == "action_space":
+            if kind != "<class 'gymnasium.spaces.discrete.Discrete'>" or entry.get("n") != str(
+                N_ACTIONS
+            ):
+                raise refuse(key, f"is not Discrete({N_ACTIONS}) (a {kind}, n={entry.get('n')})")
+            custom[key] = gym.spaces.Discrete(N_ACTIONS)
+        elif key == "lr_schedule":
+            lr = data.get("learning_rate")
+            if isinstance(lr, bool) or not isinstance(lr, int | float):
+                raise refuse(key, f"has no constant learning_rate (recorded {lr!r})")
+            custom[key] = FloatSchedule(float(lr))
+        elif key in ("clip_range", "clip_range_vf"):
+            text = entry.get("value_schedule")
+            m = _CONSTANT_SCHEDULE.fullmatch(text) if isinstance(text, str) else None
+            if m is None:
+                raise refuse(key, f"is not a constant schedule (recorded {text!r})")
+            custom[key] = FloatSchedule(float(m.group(1)))
+        elif key in _RESET_ON_LOAD:
+            custom[key] = None
+        else:
+            raise refuse(key, f"(a {kind}) is not one this loader can rebuild")
+    return custom
 
 
 OBSERVATION_ENTRY = "sango_observation.json"
@@ -68,14 +230,21 @@ def model_observation_config(path: str | Path) -> ObservationConfig:
     a record that is not a valid ObservationConfig raises PolicyError naming the file."""
     try:
         with zipfile.ZipFile(path) as z:
-            if OBSERVATION_ENTRY not in z.namelist():
-                spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
-                return ObservationConfig(
-                    move_features="'moves'" in spaces, relative_velocity="'motion'" in spaces
-                )
-            recorded = z.read(OBSERVATION_ENTRY)
+            return _zip_observation_config(z, path)
+    except PolicyError:
+        raise
     except Exception:
         return ObservationConfig()
+
+
+def _zip_observation_config(z: zipfile.ZipFile, path: str | Path) -> ObservationConfig:
+    """:func:`model_observation_config` of an open zip; reading errors propagate."""
+    if OBSERVATION_ENTRY not in z.namelist():
+        spaces = str(json.loads(z.read("data"))["observation_space"]["spaces"])
+        return ObservationConfig(
+            move_features="'moves'" in spaces, relative_velocity="'motion'" in spaces
+        )
+    recorded = z.read(OBSERVATION_ENTRY)
     try:
         values = json.loads(recorded)
         if not isinstance(values, dict):

@@ -42,8 +42,9 @@ from sango_msgs_py.parameters import (
 from sango_msgs_py.qos import profile_for
 from sango_msgs_py.runtime import NodeStartError, WarnThrottle, executor_param, run_node
 from sango_msgs_py.scan import ScanData, scan_from_msg
+from sango_policy.agents.greedy import greedy_move
 from sango_policy.errors import PolicyError
-from sango_policy.node_observation import StaticWorld, greedy_move, node_observation_input
+from sango_policy.node_observation import StaticWorld, node_observation_input
 from sango_policy.observation import (
     ObservationConfig,
     ObservationInput,

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from sango_policy.agents.registry import PLANNED
 from sango_tools.cli.commands.world_args import add_world_args, world_config
 
 
@@ -20,7 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument(
         "--policy",
         default=None,
-        help="model path or greedy/astar/waypoint/predictive/random (default: the shipped model)",
+        help=f"model path or {'/'.join(PLANNED)} (default: the shipped model)",
     )
     p.add_argument("--no-grouping", action="store_true", help="the without-grouping agent")
     p.add_argument("--json", default=None, help="write the result JSON here")

@@ -1,22 +1,11 @@
-"""Two planners over the robot's move lattice: a clairvoyant one and a predictive one.
+"""Dynamic programming over the robot's move lattice, shared by the two planners.
 
-Both search (lattice node, step) pairs with dynamic programming: the robot lives on the
-lattice of its own king moves (``step_cells`` cells apart), and the cost of a step is the
-discomfort docs/METRICS.md defines (intrusion depth plus +1 per entry into a person's 1.2 m
-zone; optionally the group zones, x2) plus a cost per step.
-
-- :func:`plan` is clairvoyant. When people do not see the robot (``people.react_to_robot``
-  false, the default and the paper's setting) their trajectories do not depend on what the
-  robot does, so an episode's people are simulated ahead and the robot's best reply to them
-  is found exactly. With the personal zones only and no step cost, the least cost is a lower
-  bound on the personal-zone discomfort of any policy that reaches the goal, whatever it
-  observes. The group zones, when asked for, are those of DBSCAN clusters of all people, an
-  approximation of the tracker's groups (which depend on the robot's view, so on the path);
-  :func:`replay` runs a plan through the real :class:`SangoWorld` and its metrics, so what a
-  plan achieves is measured, not assumed.
-- :class:`PredictiveAgent` is deployable: each step it predicts the people in view at
-  constant velocity over a short horizon and takes the first move of the best path (receding
-  horizon), with the rest of the static path to the goal as the cost beyond the horizon.
+The search covers (lattice node, step) pairs: the robot lives on the lattice of its own king
+moves (``step_cells`` cells apart), and the cost of a step is the discomfort docs/METRICS.md
+defines (intrusion depth plus +1 per entry into a person's 1.2 m zone; optionally the group
+zones, x2) plus a cost per step. The deployable planner is
+:class:`sango_policy.agents.predictive.PredictiveAgent`; the offline, clairvoyant one is
+:func:`sango_policy.analysis.clairvoyant.plan`.
 """
 
 from __future__ import annotations
@@ -31,33 +20,15 @@ from sango_grouping import GroupingConfig
 from sango_grouping.dbscan import dbscan
 from sango_grouping.groups import distances_to_hull, groups_from_labels
 from sango_sim.actions import KING_MOVES, STAY
-from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
 
-from .agents.protocol import Observation
-from .errors import PolicyError
-from .metrics import GROUP_WEIGHT, GROUP_ZONE_M, PERSONAL_M, EpisodeStats
-from .world import SangoWorld, WorldConfig
+from .metrics import GROUP_WEIGHT, GROUP_ZONE_M, PERSONAL_M
 
 _MOVES = [a for a in range(len(KING_MOVES)) if a != STAY] + [STAY]
 
 
-@dataclass(frozen=True)
-class Plan:
-    """The least-cost path of one episode (``actions`` empty and ``cost`` inf if the goal is
-    unreachable within the deadline)."""
-
-    seed: int
-    cost: float
-    actions: tuple[int, ...]
-
-    @property
-    def steps(self) -> int:
-        return len(self.actions)
-
-
-def _lattice(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def lattice_of(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Lattice nodes reachable in principle (every point start + step * (i, j) inside the
     grid) and, per move, the neighbour index of each node (-1 where the move is blocked)."""
     res = sim.grid.resolution_m
@@ -86,7 +57,7 @@ def _lattice(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     return nodes, nb
 
 
-class _GroupZones:
+class GroupZones:
     """Per step, the group-zone cost of every lattice node: the DBSCAN clusters of all people
     (the tracker clusters those within ``vicinity_m`` of the robot; near the robot, where
     the zone matters, the two agree), each cluster's 1.5 m zone, and which zone at the step
@@ -121,7 +92,7 @@ class _GroupZones:
 
 
 @dataclass
-class _Lattice:
+class Lattice:
     """The robot's move lattice of one episode, the goal nodes and, per node, the static
     path distance to the goal."""
 
@@ -132,8 +103,8 @@ class _Lattice:
     geodesic_m: NDArray[np.float64]
 
     @classmethod
-    def of(cls, sim: Simulator) -> _Lattice:
-        nodes, nb = _lattice(sim)
+    def of(cls, sim: Simulator) -> Lattice:
+        nodes, nb = lattice_of(sim)
         source = np.full_like(nb, -1)  # source[m, q]: the node that move m takes to q
         for m in range(len(_MOVES)):
             ok = np.nonzero(nb[m] >= 0)[0]
@@ -146,13 +117,13 @@ class _Lattice:
         return int(np.argmin(np.hypot(*(self.nodes - xy).T)))
 
 
-def _search(
-    lat: _Lattice,
+def search(
+    lat: Lattice,
     start: int,
     people_at: Callable[[int], NDArray[np.float64]],
     horizon: int,
     step_cost: float,
-    zones: _GroupZones | None,
+    zones: GroupZones | None,
     before: NDArray[np.float64] | None = None,
     terminal: NDArray[np.float64] | None = None,
 ) -> tuple[float, tuple[int, ...]]:
@@ -222,120 +193,3 @@ def _search(
     if node != start:
         raise AssertionError("clairvoyant plan: backtracking did not end at the start")
     return best, tuple(reversed(actions))
-
-
-def plan(
-    sim_cfg: SimConfig,
-    seed: int,
-    deadline: int | None = None,
-    groups: bool = False,
-    step_cost: float = 0.0,
-    grouping: GroupingConfig | None = None,
-) -> Plan:
-    """The king moves that reach the goal within ``deadline`` steps (default: the horizon)
-    at the least cost, knowing where every person will be. The cost is the personal-zone
-    discomfort, plus ``step_cost`` per step, plus with ``groups`` the group-zone discomfort
-    of the clusters :class:`_GroupZones` finds (an approximation of the tracker's). With
-    neither, the least cost is a lower bound on any policy's personal-zone discomfort."""
-    if sim_cfg.people.react_to_robot:
-        raise PolicyError(
-            "people.react_to_robot: the clairvoyant planner needs people who ignore the robot"
-        )
-    if step_cost < 0:
-        raise PolicyError(f"step_cost must be >= 0, got {step_cost}")
-    if deadline is not None and deadline < 1:
-        raise PolicyError(f"deadline must be >= 1 step, got {deadline}")
-    sim = Simulator(sim_cfg, seed=seed)
-    tau = sim_cfg.tau if deadline is None else min(deadline, sim_cfg.tau)
-    sim.reset(seed)
-    lat = _Lattice.of(sim)
-
-    def people_at(t: int) -> NDArray[np.float64]:
-        sim.step(STAY)  # people move as they would whatever the robot did
-        return sim.crowd.pos
-
-    zones = _GroupZones(grouping or GroupingConfig()) if groups else None
-    cost, actions = _search(lat, lat.node_of(sim.agent_xy), people_at, tau, step_cost, zones)
-    return Plan(seed, cost, actions)
-
-
-class PredictiveAgent:
-    """A deployable planner (no foresight): each step it predicts the people in view at
-    constant velocity for ``horizon`` steps and takes the first move of the least-cost path
-    (personal-zone discomfort, ``step_cost`` per step, with ``groups`` the group zones of the
-    predicted clusters; beyond the horizon, ``step_cost`` per step length of the static path
-    to the goal: a heuristic, which counts a diagonal move as sqrt(2) steps)."""
-
-    name = "predictive"
-
-    def __init__(self, horizon: int = 8, step_cost: float = 0.25, groups: bool = False) -> None:
-        if horizon < 1:
-            raise PolicyError(f"horizon must be >= 1 step, got {horizon}")
-        if not step_cost > 0:  # with no cost per step nothing pulls it towards the goal
-            raise PolicyError(f"step_cost must be > 0, got {step_cost}")
-        self.horizon, self.step_cost, self.groups = horizon, step_cost, groups
-        self._lat: _Lattice | None = None
-
-    def reset(self, sim: Simulator) -> None:
-        self._lat = None
-
-    observation = None
-
-    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
-        sim = world.sim
-        if self._lat is None:
-            self._lat = _Lattice.of(sim)
-            step_m = sim.config.agent.step_cells * sim.grid.resolution_m
-            geo = self._lat.geodesic_m
-            self._terminal = np.where(np.isfinite(geo), self.step_cost * geo / step_m, np.inf)
-        lat = self._lat
-        view = sim.last_info.in_view if sim.last_info is not None else np.arange(sim.crowd.n)
-        pos = sim.crowd.pos[view].copy()
-        vel = sim.crowd.vel[view].copy()
-        dt = sim.config.dt_s
-        zones = _GroupZones(GroupingConfig()) if self.groups else None
-        if zones is not None:
-            zones.step(lat.nodes, pos)  # the clusters now, for the entry count
-
-        def people_at(t: int) -> NDArray[np.float64]:
-            return pos + vel * ((t + 1) * dt)
-
-        _, actions = _search(
-            lat,
-            lat.node_of(sim.agent_xy),
-            people_at,
-            self.horizon,
-            self.step_cost,
-            zones,
-            before=pos,
-            terminal=self._terminal,
-        )
-        return actions[0] if actions else STAY
-
-
-class ReplayAgent:
-    """Plays a fixed action sequence, then stands still."""
-
-    name = "replay"
-
-    def __init__(self, actions: tuple[int, ...]) -> None:
-        self.actions = actions
-        self._k = 0
-
-    def reset(self, sim: object) -> None:
-        self._k = 0
-
-    observation = None
-
-    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
-        a = self.actions[self._k] if self._k < len(self.actions) else STAY
-        self._k += 1
-        return a
-
-
-def replay(sim_cfg: SimConfig, p: Plan) -> EpisodeStats:
-    """Run a plan through the real world and metrics; the stats of that episode."""
-    from .episode import run_episode
-
-    world = SangoWorld(sim_cfg, WorldConfig(grouping=True), seed=p.seed)
-    return run_episode(world, ReplayAgent(p.actions), seed=p.seed).stats

@@ -1,0 +1,75 @@
+"""The predictive planner as an agent: each step it predicts the people in view at constant
+velocity over a short horizon and takes the first move of the least-cost path (receding
+horizon), with the rest of the static path to the goal as the cost beyond the horizon."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sango_grouping import GroupingConfig
+from sango_sim.actions import STAY
+from sango_sim.simulator import Simulator
+
+from ..errors import PolicyError
+from ..lattice_search import GroupZones, Lattice, search
+from .protocol import Observation
+
+if TYPE_CHECKING:
+    from ..world import SangoWorld
+
+
+class PredictiveAgent:
+    """A deployable planner (no foresight): each step it predicts the people in view at
+    constant velocity for ``horizon`` steps and takes the first move of the least-cost path
+    (personal-zone discomfort, ``step_cost`` per step, with ``groups`` the group zones of the
+    predicted clusters; beyond the horizon, ``step_cost`` per step length of the static path
+    to the goal: a heuristic, which counts a diagonal move as sqrt(2) steps)."""
+
+    name = "predictive"
+
+    def __init__(self, horizon: int = 8, step_cost: float = 0.25, groups: bool = False) -> None:
+        if horizon < 1:
+            raise PolicyError(f"horizon must be >= 1 step, got {horizon}")
+        if not step_cost > 0:  # with no cost per step nothing pulls it towards the goal
+            raise PolicyError(f"step_cost must be > 0, got {step_cost}")
+        self.horizon, self.step_cost, self.groups = horizon, step_cost, groups
+        self._lat: Lattice | None = None
+
+    def reset(self, sim: Simulator) -> None:
+        self._lat = None
+
+    observation = None
+
+    def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        sim = world.sim
+        if self._lat is None:
+            self._lat = Lattice.of(sim)
+            step_m = sim.config.agent.step_cells * sim.grid.resolution_m
+            geo = self._lat.geodesic_m
+            self._terminal = np.where(np.isfinite(geo), self.step_cost * geo / step_m, np.inf)
+        lat = self._lat
+        view = sim.last_info.in_view if sim.last_info is not None else np.arange(sim.crowd.n)
+        pos = sim.crowd.pos[view].copy()
+        vel = sim.crowd.vel[view].copy()
+        dt = sim.config.dt_s
+        zones = GroupZones(GroupingConfig()) if self.groups else None
+        if zones is not None:
+            zones.step(lat.nodes, pos)  # the clusters now, for the entry count
+
+        def people_at(t: int) -> NDArray[np.float64]:
+            return pos + vel * ((t + 1) * dt)
+
+        _, actions = search(
+            lat,
+            lat.node_of(sim.agent_xy),
+            people_at,
+            self.horizon,
+            self.step_cost,
+            zones,
+            before=pos,
+            terminal=self._terminal,
+        )
+        return actions[0] if actions else STAY

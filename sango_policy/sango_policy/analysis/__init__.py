@@ -1,0 +1,1 @@
+"""Offline analysis: what no deployable agent can know (the clairvoyant planner)."""

@@ -1,4 +1,4 @@
-"""Topic, service and frame names of the SANGO graph (CONTRACTS.md), all relative.
+"""Topic, service and frame names of the SANGO graph (docs/ROS.md), all relative.
 
 Relative names resolve under the node's namespace, so ``--ros-args -r __ns:=/robot1`` or a
 remapping moves a whole graph without code changes. ``~/`` names are private to one node.
@@ -6,7 +6,7 @@ remapping moves a whole graph without code changes. ``~/`` names are private to 
 
 from __future__ import annotations
 
-# Topics (CONTRACTS.md "ROS 2 graph").
+# Topics (docs/ROS.md).
 SCAN = "scan"
 ODOM = "odom"
 GOAL_POSE = "goal_pose"

@@ -169,7 +169,7 @@ class EpisodeStats:
 
 
 def summarise(episodes: list[EpisodeStats]) -> dict[str, float]:
-    """The CONTRACTS.md metrics dict (plus the group space times), all floats."""
+    """The metrics dict of docs/METRICS.md (plus the group space times), all floats."""
     n = len(episodes)
     if n == 0:
         return {k: 0.0 for k in METRIC_KEYS}

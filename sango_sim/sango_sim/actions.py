@@ -1,4 +1,4 @@
-"""King's moves in the paper's order (CONTRACTS.md): 0 up ... 8 stay."""
+"""King's moves in the paper's order (docs/ROS.md, cmd_move): 0 up ... 8 stay."""
 
 import numpy as np
 from numpy.typing import NDArray

@@ -1,5 +1,5 @@
-"""Named scenarios (CONTRACTS.md): the paper's learning scenarios, example worlds and
-evaluation environments, each a SimConfig preset that YAML files may override."""
+"""Named scenarios (README, "Worlds and scenarios"): the paper's learning scenarios, example
+worlds and evaluation environments, each a SimConfig preset that YAML files may override."""
 
 from __future__ import annotations
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -90,7 +91,11 @@ class _Learner:
     """An SB3 PPO with training's settings over ``n_envs`` envs, warmed up by one update;
     :meth:`fps` times further learning on it."""
 
-    def __init__(self, make_env: Any, n_envs: int, env_processes: int) -> None:
+    def __init__(
+        self, make_env: Any, n_envs: int, env_processes: int, weights_from: Any = None
+    ) -> None:
+        """``weights_from``: a loaded PPO whose policy weights the learner starts from (so its
+        episodes are a trained agent's, as in training after the warm start)."""
         import torch
 
         from sango_policy.training import TrainConfig, make_ppo
@@ -101,6 +106,8 @@ class _Learner:
         self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
         try:
             self.model = make_ppo(self.venv, c, seed=0)
+            if weights_from is not None:
+                self.model.policy.load_state_dict(weights_from.policy.state_dict())
             self.model.learn(total_timesteps=c.n_steps * n_envs)  # warm-up update
         except BaseException:
             self.venv.close()
@@ -116,24 +123,51 @@ class _Learner:
         self.venv.close()
 
 
-def _env_fps(make_env: Any, steps: int) -> float:
-    """Env steps/s with random actions and no learner: the bound PPO on top cannot pass."""
+def _env_fps(make_env: Any, steps: int, driver: Any = None) -> dict[str, float]:
+    """The env alone in one process, no learner: steps/s counting resets (the bound PPO on top
+    cannot pass), the share of that time spent in resets, and the mean episode length.
+    Actions are uniform random, or ``driver``'s (a loaded PPO, deterministic; its inference
+    time is not counted)."""
     env = make_env()
-    env.reset(seed=0)
-    acts = np.random.default_rng(0).integers(0, 9, steps)
-    t0 = time.perf_counter()
-    for a in acts.tolist():
-        _, _, term, trunc, _ = env.step(a)
+    obs, _ = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    env_s = reset_s = 0.0
+    episodes = 0
+    for _ in range(steps):
+        a = int(driver.predict(obs, deterministic=True)[0]) if driver else int(rng.integers(9))
+        t0 = time.perf_counter()
+        obs, _, term, trunc, _ = env.step(a)
+        t1 = time.perf_counter()
+        env_s += t1 - t0
         if term or trunc:
-            env.reset()
-    return steps / (time.perf_counter() - t0)
+            obs, _ = env.reset()
+            dt = time.perf_counter() - t1
+            env_s += dt
+            reset_s += dt
+            episodes += 1
+    return {
+        "env_only_fps": steps / env_s,
+        "reset_share": reset_s / env_s,
+        "mean_episode_steps": steps / max(1, episodes),
+    }
 
 
 def bench_train(
-    scenario: str, steps: int = 4096, env_processes: int | None = None, rounds: int = 3
+    scenario: str,
+    steps: int = 4096,
+    env_processes: int | None = None,
+    rounds: int = 3,
+    policy: str | None = None,
 ) -> dict[str, Any]:
-    """End-to-end PPO env steps/s on the scenario and on the trivial env (the ceiling); also
-    the env alone in one process (``env_only_fps``).
+    """End-to-end PPO env steps/s on the scenario(s) and on the trivial env (the ceiling); also
+    the env alone in one process (``env_only_fps``), with the share of its time in resets.
+
+    ``scenario`` may be a comma-separated training mix (``env-1,env-2,env-3``). With
+    ``policy`` (a model zip) the workload is training's: the envs build the model's
+    observation (its recorded ObservationConfig, grouping from its space) under the social
+    objective (contact ends an episode), the learner starts from the model's weights and the
+    env-alone run is driven by it, so episode lengths and resets are a trained agent's.
+    Without it, the paper's reward and a fresh learner (near-random actions, long episodes).
 
     The two learners are built once and timed in ``rounds`` interleaved rounds of ``steps``
     steps each (the order alternates), so a slow spell of this shared machine hits both:
@@ -143,14 +177,36 @@ def bench_train(
     so the ratio is not flattered by pipe overhead on the ceiling."""
     from sango_policy.env import SangoEnv
     from sango_policy.observation import ObservationConfig, observation_space
+    from sango_policy.reward import RewardConfig, reward_preset
     from sango_policy.training import TrainConfig
 
     if rounds < 1 or steps < 1:
         raise ValueError(f"bench train: rounds and steps must be >= 1, got {rounds} and {steps}")
     cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
-    get_scenario(scenario)
-    space = observation_space(ObservationConfig(), True)
-    train = _Learner(lambda: SangoEnv(scenario=scenario), cfg.n_envs, cfg.env_processes)
+    names = tuple(n for n in scenario.split(",") if n)
+    for n in names:
+        get_scenario(n)
+    model: Any = None
+    obs_cfg, grouping, reward = ObservationConfig(), True, RewardConfig()
+    if policy is not None:
+        from sango_policy.agents.ppo import load_ppo, model_observation_config
+
+        model = load_ppo(policy)
+        obs_cfg = model_observation_config(policy)
+        grouping = "groups" in model.observation_space.spaces
+        reward = reward_preset("social")
+
+    def make_env() -> Any:
+        return SangoEnv(
+            scenario=names[0],
+            scenarios=names,
+            grouping=grouping,
+            reward=reward,
+            observation=obs_cfg,
+        )
+
+    space = observation_space(obs_cfg, grouping)
+    train = _Learner(make_env, cfg.n_envs, cfg.env_processes, weights_from=model)
     try:
         ceiling = _Learner(lambda: _TrivialDictEnv(space), cfg.n_envs, 1)
         try:
@@ -165,17 +221,20 @@ def bench_train(
             ceiling.close()
     finally:
         train.close()
-    env_only = _env_fps(lambda: SangoEnv(scenario=scenario), steps)
+    env_only = _env_fps(make_env, steps, model)
 
     def median(key: str) -> float:
         return float(np.median([x[key] for x in per_round]))
 
     return {
         "scenario": scenario,
+        "policy": Path(policy).name if policy else None,
         "train_fps": round(median("train_fps"), 1),
         "ceiling_fps": round(median("ceiling_fps"), 1),
         "ratio": round(median("ratio"), 3),
-        "env_only_fps": round(env_only, 1),
+        "env_only_fps": round(env_only["env_only_fps"], 1),
+        "reset_share": round(env_only["reset_share"], 3),
+        "mean_episode_steps": round(env_only["mean_episode_steps"], 1),
         "env_processes": cfg.env_processes,
         "rounds": [
             {k: round(v, 3 if k == "ratio" else 1) for k, v in x.items()} for x in per_round

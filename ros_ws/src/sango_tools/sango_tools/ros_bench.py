@@ -28,8 +28,8 @@ def run_ros_bench(
     scenario: str = SCENARIO,
     policy: str | None = None,
 ) -> dict[str, Any]:
-    """CONTRACTS.md's ``{"cycles", "dynamic", "p50_ms", "p99_ms", "missed", "rate_hz"}``
-    plus what was measured how (executor, policy, scenario, max and mean latency).
+    """The benchmark keys (docs/ROS.md): ``{"cycles", "dynamic", "p50_ms", "p99_ms", "missed",
+    "rate_hz"}`` plus what was measured how (executor, policy, scenario, max and mean latency).
 
     ``policy`` None runs the shipped model for the scenario, else the greedy fallback.
     """

@@ -1,1 +1,1 @@
-"""The ``sango`` command line (CONTRACTS.md)."""
+"""The ``sango`` command line (README, "Command line")."""

@@ -21,7 +21,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     g.add_argument("--json", default=None)
     g.set_defaults(run=run_grouping)
     t = bsub.add_parser("train", help="PPO training throughput vs a trivial-env ceiling")
-    t.add_argument("--scenario", default="cog-complex")
+    t.add_argument(
+        "--scenario", default="cog-complex", help="a scenario or a training mix (env-1,env-2)"
+    )
+    t.add_argument(
+        "--policy",
+        default=None,
+        help="a model zip: train's real workload (its observation, the social objective, "
+        "a learner and env driven by its weights, so episodes are a trained agent's)",
+    )
     t.add_argument("--steps", type=int, default=4096, help="steps per timed round")
     t.add_argument(
         "--rounds",
@@ -86,8 +94,11 @@ def run_train(args: argparse.Namespace) -> int:
     n_envs = TrainConfig().n_envs
     if args.env_processes is not None and not 1 <= args.env_processes <= n_envs:
         raise UsageError(f"--env-processes must be in 1..{n_envs}, got {args.env_processes}")
+    if args.policy is not None and not Path(args.policy).is_file():
+        raise UsageError(f"--policy {args.policy}: model file not found")
     return _emit(
-        bench_train(args.scenario, args.steps, args.env_processes, args.rounds), args.json
+        bench_train(args.scenario, args.steps, args.env_processes, args.rounds, args.policy),
+        args.json,
     )
 
 

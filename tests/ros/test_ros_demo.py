@@ -1,8 +1,9 @@
-"""``sango demo`` end to end: three node processes, K episodes, exit 0, no orphans; Ctrl-C
-stops everything within 5 s."""
+"""``sango demo`` end to end: three node processes, K episodes, exit 0, no orphans; one
+readable line per episode and a summary table; Ctrl-C stops everything within 5 s."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import signal
@@ -14,22 +15,19 @@ from pathlib import Path
 
 import pytest
 
+from sango_tools import ros_graph
+from sango_tools.cli.commands.demo import episode_line, summary_table
+
 pytestmark = pytest.mark.ros
 
-# Until `demo` is in the CLI REGISTRY, register it on the fly (the same parser otherwise).
-_CLI = (
-    "import sys\n"
-    "from sango_tools.cli import commands, main\n"
-    "from sango_tools.cli.commands import demo, topic\n"
-    "for r in (demo.register, topic.register):\n"
-    "    if all(getattr(x, '__module__', '') != r.__module__ for x in commands.REGISTRY):\n"
-    "        commands.REGISTRY.append(r)\n"
-    "sys.exit(main.main(sys.argv[1:]))\n"
+EPISODE_LINE = (
+    r"episode {k}/{n}  seed \d+  (goal|timeout) after \d+ steps  collisions \d+\.\d% of steps  "
+    r"group intrusion \d+\.\d%  discomfort \d+\.\d{{3}}  path efficiency \d\.\d\d\n"
 )
 
 
 def sango(*args: str) -> list[str]:
-    return [sys.executable, "-c", _CLI, *args]
+    return [sys.executable, "-m", "sango_tools.cli.main", *args]
 
 
 def _children(pid: int) -> set[int]:
@@ -76,9 +74,18 @@ class _Reader:
 
 
 def _run_demo(*args: str) -> tuple[subprocess.Popen[str], _Reader]:
-    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
+    domain = ros_graph.private_domain_id()
+    env = {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    }
     proc = subprocess.Popen(
-        sango("demo", *args), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env
+        sango("demo", *args, "--domain-id", str(domain)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
     )
     return proc, _Reader(proc)
 
@@ -99,11 +106,18 @@ def test_demo_runs_episodes_and_leaves_no_orphans(tmp_path: Path) -> None:
     reader.thread.join(timeout=5)
     text = "".join(reader.lines)
     assert code == 0, text
-    assert "episode 1/2" in text and "episode 2/2" in text, text
+    for k in (1, 2):
+        assert len(re.findall(EPISODE_LINE.format(k=k, n=2), text)) == 1, text
+    assert '"collision_pct"' not in text, "no raw metrics JSON on stdout"
+    table = text[text.index("episode  seed  outcome") :]
+    assert re.search(r"\n +1 +0  (goal|timeout) +\d+ ", table), table
+    assert re.search(r"\n +2 +1  (goal|timeout) +\d+ ", table), table
+    assert re.search(r"\n +mean +\d/2 goal +\d+\.\d ", table), table
     assert re.search(r"2 episodes in [\d.]+ s: \d goal, \d timeout; nodes stopped\n", text), text
     assert len(kids) == 3, f"expected 3 node processes, saw {kids}"
     assert not [k for k in kids if _alive(k)], "node processes outlived the demo"
-    assert out_json.is_file() and '"metrics"' in out_json.read_text()
+    records = json.loads(out_json.read_text())
+    assert [r["episode"] for r in records] == [0, 1] and "min_human_distance_m" in str(records)
 
 
 def test_demo_ctrl_c_stops_everything_within_5_s() -> None:
@@ -135,3 +149,38 @@ def test_demo_bad_usage_is_one_error_line() -> None:
         sango("demo", "--policy", "/no/such.zip"), capture_output=True, text=True, timeout=120
     )
     assert out.returncode == 2 and "/no/such.zip" in out.stderr
+
+
+def test_demo_bag_into_a_non_empty_directory_is_one_error_line(tmp_path: Path) -> None:
+    (tmp_path / "keep.txt").write_text("x")
+    out = subprocess.run(
+        sango("demo", "--bag", str(tmp_path)), capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 2, out.stderr
+    assert out.stderr.startswith("error: --bag") and "not empty" in out.stderr
+    assert out.stderr.count("\n") == 1 and "nodes on ROS domain" not in out.stdout
+    assert os.listdir(tmp_path) == ["keep.txt"]
+
+
+def test_episode_line_and_summary_table() -> None:
+    def rec(k: int, outcome: str, steps: int, coll: float) -> dict[str, object]:
+        metrics = {
+            "collision_pct": coll,
+            "group_intrusion_pct": 2.5,
+            "discomfort": 0.25,
+            "path_efficiency": 0.9 if outcome == "goal" else 0.0,
+        }
+        return {"episode": k, "seed": k, "outcome": outcome, "steps": steps, "metrics": metrics}
+
+    records = [rec(0, "goal", 20, 5.0), rec(1, "timeout", 40, 0.0)]
+    assert episode_line(records[0], 2) == (
+        "episode 1/2  seed 0  goal after 20 steps  collisions 5.0% of steps  "
+        "group intrusion 2.5%  discomfort 0.250  path efficiency 0.90"
+    )
+    lines = summary_table(records).splitlines()
+    assert lines[0].startswith("episode  seed  outcome")
+    assert "collisions %" in lines[0] and "path efficiency" in lines[0]
+    assert lines[2].split() == ["1", "0", "goal", "20", "5.0", "2.5", "0.250", "0.90"]
+    assert lines[3].split() == ["2", "1", "timeout", "40", "0.0", "2.5", "0.250", "0.00"]
+    assert lines[-1].split() == ["mean", "1/2", "goal", "30.0", "2.5", "2.5", "0.250", "0.45"]
+    assert len({len(line) for line in lines[:2]}) == 1

@@ -5,6 +5,7 @@ from sango_tools.cli.commands import (
     demo,
     eval,
     plots,
+    record,
     render,
     report,
     scenarios,
@@ -21,5 +22,6 @@ REGISTRY = [
     report.register,
     bench.register,
     demo.register,
+    record.register,
     topic.register,
 ]

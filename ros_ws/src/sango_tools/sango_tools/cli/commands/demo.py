@@ -2,8 +2,10 @@
 
 Starts ``sim_node``, ``grouping_node`` and ``policy_node`` as processes on a private ROS
 domain (the installed ``ros_ws`` executables when built, else ``python -m``), waits until
-the graph is connected, resumes the simulator, prints each episode's outcome and metrics
-from the ``episode`` topic, and shuts every node down (SIGINT, SIGKILL after 5 s).
+the graph is connected, resumes the simulator, prints one line per episode (outcome and
+headline metrics from the ``episode`` topic) and a summary table, and shuts every node down
+(SIGINT, SIGKILL after 5 s). ``--json`` keeps the full records, ``--bag`` records every topic
+to a rosbag2/MCAP directory (:mod:`sango_tools.record`), ``--gif`` renders the run.
 The simulator runs in lockstep (it steps as soon as the policy answers), so the demo
 takes as long as the computation does.
 """
@@ -17,14 +19,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-HEADLINE = (
-    "success_pct",
-    "collision_pct",
-    "group_intrusion_pct",
-    "discomfort",
-    "path_efficiency",
-    "min_human_distance_m",
+COLUMNS = (
+    # (metric key, table header, format)
+    ("collision_pct", "collisions %", "{:.1f}"),
+    ("group_intrusion_pct", "group intrusion %", "{:.1f}"),
+    ("discomfort", "discomfort", "{:.3f}"),
+    ("path_efficiency", "path efficiency", "{:.2f}"),
 )
+RECORD_WAIT_S = 20.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -39,7 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     )
     p.add_argument("--no-grouping", action="store_true", help="the without-grouping model")
     p.add_argument("--gif", default=None, help="also write the episodes to this GIF/MP4")
-    p.add_argument("--json", default=None, help="write the episode records here")
+    p.add_argument("--json", default=None, help="write the full episode records here (JSON)")
+    p.add_argument(
+        "--bag",
+        default=None,
+        metavar="DIR",
+        help="record every topic to this new rosbag2 directory (MCAP, sim time)",
+    )
     p.add_argument(
         "--rate-hz",
         type=float,
@@ -51,6 +59,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         type=float,
         default=None,
         help="give up after this long (default: from the scenario horizon)",
+    )
+    p.add_argument(
+        "--domain-id",
+        type=int,
+        default=None,
+        help="ROS domain of the nodes (default: a private one; $ROS_DOMAIN_ID is not used)",
     )
     p.set_defaults(run=run)
 
@@ -77,29 +91,85 @@ def _policy_params(args: argparse.Namespace, grouping: bool) -> tuple[dict[str, 
     return {**base, "policy": "ppo"}, shipped.name
 
 
-def _format(record: dict[str, Any], total: int) -> str:
-    m = record["metrics"]
-    head = "  ".join(f"{k}={m[k]:.3g}" for k in HEADLINE if k in m)
+def _metric(record: dict[str, Any], key: str) -> float:
+    return float(record["metrics"].get(key, float("nan")))
+
+
+def episode_line(record: dict[str, Any], total: int) -> str:
+    """One readable line for a finished episode."""
     return (
-        f"episode {record['episode'] + 1}/{total} (seed {record['seed']}): "
-        f"{record['outcome']} after {record['steps']} steps  {head}"
+        f"episode {record['episode'] + 1}/{total}  seed {record['seed']}  "
+        f"{record['outcome']} after {record['steps']} steps  "
+        f"collisions {_metric(record, 'collision_pct'):.1f}% of steps  "
+        f"group intrusion {_metric(record, 'group_intrusion_pct'):.1f}%  "
+        f"discomfort {_metric(record, 'discomfort'):.3f}  "
+        f"path efficiency {_metric(record, 'path_efficiency'):.2f}"
     )
+
+
+def summary_table(records: list[dict[str, Any]]) -> str:
+    """One row per episode and a mean row (plain text, right-aligned columns)."""
+    header = ["episode", "seed", "outcome", "steps", *(h for _, h, _ in COLUMNS)]
+    rows = [
+        [
+            str(r["episode"] + 1),
+            str(r["seed"]),
+            str(r["outcome"]),
+            str(r["steps"]),
+            *(f.format(_metric(r, k)) for k, _, f in COLUMNS),
+        ]
+        for r in records
+    ]
+    if records:
+        goals = sum(r["outcome"] == "goal" for r in records)
+        rows.append(
+            [
+                "mean",
+                "",
+                f"{goals}/{len(records)} goal",
+                f"{sum(r['steps'] for r in records) / len(records):.1f}",
+                *(
+                    f.format(sum(_metric(r, k) for r in records) / len(records))
+                    for k, _, f in COLUMNS
+                ),
+            ]
+        )
+    widths = [max(len(row[i]) for row in [header, *rows]) for i in range(len(header))]
+
+    def fmt(row: list[str]) -> str:
+        cells = [c.ljust(w) if i == 2 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))]
+        return "  ".join(cells).rstrip()
+
+    lines = [fmt(header), "  ".join("-" * w for w in widths)]
+    lines += [fmt(r) for r in rows[:-1]]
+    if records:
+        lines += ["  ".join("-" * w for w in widths), fmt(rows[-1])]
+    return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
     from sango_sim.scenarios import get_scenario
+    from sango_tools.cli.commands.record import sigterm_interrupts
     from sango_tools.cli.errors import UsageError
+    from sango_tools.record import RecordError, check_out_dir
     from sango_tools.ros_graph import RosGraph, RosGraphError, node_from_graph
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     if args.rate_hz <= 0:
         raise UsageError(f"--rate-hz must be > 0, got {args.rate_hz}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 232:
+        raise UsageError(f"--domain-id must be in 0..232, got {args.domain_id}")
     for flag, out in (("--gif", args.gif), ("--json", args.json)):
         if out and not Path(out).resolve().parent.is_dir():
             raise UsageError(f"{flag} {out}: directory does not exist")
     if args.gif and not args.gif.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--gif {args.gif}: must end in .gif or .mp4")
+    if args.bag:
+        try:
+            check_out_dir(args.bag)
+        except RecordError as exc:
+            raise UsageError(f"--bag {exc}") from None
     sim_cfg = get_scenario(args.scenario).config
     grouping = not args.no_grouping
     pparams, label = _policy_params(args, grouping)
@@ -117,26 +187,44 @@ def run(args: argparse.Namespace) -> int:
             ),
             node_from_graph("grouping_node"),
             node_from_graph("policy_node", **pparams),
-        ]
+        ],
+        domain_id=args.domain_id,
     )
     records: list[dict[str, Any]] = []
-    recorder = _Recorder() if args.gif else None
+    frames = Frames() if args.gif else None
+    bag: Any = None
+    bag_summary: Any = None
     t0 = time.monotonic()
-    failed: RosGraphError | None = None
+    failed: Exception | None = None
+    completed = False
     try:
-        graph.start()
-        how = (
-            "installed ros_ws executables" if _installed(graph) else "python -m (ros_ws not built)"
-        )
-        print(
-            f"sango demo: {args.scenario}, policy {label}, grouping "
-            f"{'on' if grouping else 'off'}; 3 nodes on ROS domain {graph.domain_id} ({how})"
-        )
-        sys.stdout.flush()
-        graph.wait_connected(timeout_s=90.0)
-        _collect(graph, records, recorder, args, timeout)
-    except RosGraphError as exc:
-        failed = exc
+        try:
+            graph.start()
+            how = (
+                "installed ros_ws executables"
+                if _installed(graph)
+                else "python -m (ros_ws not built)"
+            )
+            print(
+                f"sango demo: {args.scenario}, policy {label}, grouping "
+                f"{'on' if grouping else 'off'}; 3 nodes on ROS domain {graph.domain_id} ({how})"
+            )
+            sys.stdout.flush()
+            graph.wait_connected(timeout_s=90.0)
+            if args.bag:
+                bag = _start_bag(args, graph, label, grouping)
+            with sigterm_interrupts():  # SIGTERM stops the nodes and closes the bag too
+                _collect(graph, records, frames, args, timeout)
+            completed = True
+        except (RosGraphError, RecordError) as exc:
+            failed = exc
+        finally:
+            if bag is not None:
+                # The last episode's final messages are on their way; then close the bag.
+                try:
+                    bag_summary = bag.stop(linger_s=0.5 if completed else 0.0)
+                except RecordError as exc:
+                    failed = failed or exc
     finally:
         codes = graph.stop()
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
@@ -145,6 +233,8 @@ def run(args: argparse.Namespace) -> int:
     if failed is not None:
         sys.stderr.write(f"error: {str(failed).splitlines()[0]}\n")
         return 1
+    print()
+    print(summary_table(records))
     done = {o: sum(r["outcome"] == o for r in records) for o in ("goal", "timeout")}
     print(
         f"{len(records)} episodes in {time.monotonic() - t0:.1f} s: {done['goal']} goal, "
@@ -152,10 +242,61 @@ def run(args: argparse.Namespace) -> int:
     )
     if args.json:
         Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
-    if recorder is not None and recorder.frames:
-        out = recorder.save(args.gif, args.scenario, label)
-        print(f"{out}: {len(recorder.frames)} frames")
+        print(f"{args.json}: {len(records)} episode records")
+    if bag_summary is not None:
+        print(bag_line(bag_summary))
+    if frames is not None and frames.frames:
+        out = frames.save(args.gif, f"{args.scenario}  {label}")
+        print(f"{out}: {len(frames.frames)} frames")
     return 0
+
+
+def bag_line(summary: Any) -> str:
+    """``DIR: N messages on T topics, S s of sim time, X MB (rosbag2, MCAP)``."""
+    clock = "sim" if summary.time_source == "clock" else "wall"
+    return (
+        f"{summary.path}: {summary.messages} messages on {len(summary.topics)} topics, "
+        f"{summary.duration_s:.1f} s of {clock} time, {summary.size_bytes / 1e6:.2f} MB "
+        "(rosbag2, MCAP)"
+    )
+
+
+def _start_bag(args: argparse.Namespace, graph: Any, label: str, grouping: bool) -> Any:
+    """A recorder on the graph's domain, subscribed to the graph's topics before the run."""
+    from sango_msgs_py import names
+    from sango_tools.record import BagRecorder, RecordError
+
+    bag = BagRecorder(
+        args.bag,
+        domain_id=graph.domain_id,
+        custom_data={
+            "sango.scenario": args.scenario,
+            "sango.policy": label,
+            "sango.grouping": str(grouping).lower(),
+            "sango.first_seed": str(args.seed),
+            "sango.episodes": str(args.episodes),
+        },
+    ).start()
+    wanted = [
+        names.SCAN,
+        names.ODOM,
+        names.OBSTACLES,
+        names.MAP,
+        names.GOAL_POSE,
+        names.EPISODE,
+        names.CLOCK,
+        names.CMD_MOVE,
+        names.CMD_MOVE_STAMP,
+        f"/{names.SIM_NODE}/{names.LOOP_STATS.removeprefix('~/')}",
+    ]
+    if grouping:
+        wanted += [names.GROUPS, names.GROUP_MARKERS]
+    try:
+        bag.wait_topics(wanted, RECORD_WAIT_S)
+    except RecordError:
+        missing = [t for t in wanted if not bag.recording(t)]
+        print(f"note: not recording {', '.join(missing)} (no publisher seen)")
+    return bag
 
 
 def _installed(graph: Any) -> bool:
@@ -167,7 +308,7 @@ def _installed(graph: Any) -> bool:
 def _collect(
     graph: Any,
     records: list[dict[str, Any]],
-    recorder: _Recorder | None,
+    frames: Frames | None,
     args: argparse.Namespace,
     timeout_s: float,
 ) -> None:
@@ -183,21 +324,25 @@ def _collect(
             return
         rec["episode"] = len(records)
         records.append(rec)
-        print(_format(rec, args.episodes))
-        print("  " + json.dumps(rec["metrics"], sort_keys=True))
+        print(episode_line(rec, args.episodes))
         sys.stdout.flush()
 
     with graph.subscription(String, names.EPISODE, on_episode):
-        if recorder is not None:
-            recorder.attach(graph)
+        if frames is not None:
+            frames.attach(graph)
         graph.call(SetBool, f"/{names.SIM_NODE}/pause", SetBool.Request(data=False))
         graph.wait_for(
             lambda: len(records) >= args.episodes, timeout_s, f"{args.episodes} episodes"
         )
 
 
-class _Recorder:
-    """Keeps each step's state from the topics, to render a GIF after the run."""
+class Frames:
+    """Each step's state decoded from the topics, to render a GIF after the run.
+
+    Fed live (``attach`` subscribes the graph's observer) or from a bag (``sango render
+    --bag`` calls the ``on_*`` methods in stamp order). A frame is taken at each ``odom``,
+    with the latest map, goal, people and groups; a new goal starts a new episode.
+    """
 
     def __init__(self) -> None:
         self.frames: list[tuple[Any, ...]] = []
@@ -206,7 +351,47 @@ class _Recorder:
         self.trail: list[Any] = []
         self.groups: Any = None
         self.obstacles: Any = None
+        self.episode = 0
         self._subs: list[Any] = []
+
+    def on_map(self, grid: Any) -> None:
+        self.grid = grid
+
+    def on_goal(self, goal: Any) -> None:
+        self.goal = goal
+        self.trail = []
+        self.episode += 1
+
+    def on_obstacles(self, obstacles: Any) -> None:
+        self.obstacles = obstacles
+
+    def on_groups(self, groups: Any) -> None:
+        self.groups = groups
+
+    def on_odom(self, odom: Any) -> None:
+        if self.grid is None or self.goal is None:
+            return
+        self.trail.append(odom.xy)
+        people = self.obstacles.xy if self.obstacles is not None else None
+        radius = (
+            float(self.obstacles.radius_m[0])
+            if self.obstacles is not None and len(self.obstacles.radius_m)
+            else 0.3
+        )
+        groups = self.groups.groups if self.groups is not None else []
+        self.frames.append(
+            (
+                self.grid,
+                self.goal.xy,
+                odom.xy,
+                list(self.trail),
+                people,
+                radius,
+                groups,
+                odom.stamp_ns,
+                self.episode,
+            )
+        )
 
     def attach(self, graph: Any) -> None:
         from geometry_msgs.msg import PoseStamped
@@ -221,55 +406,21 @@ class _Recorder:
         from sango_msgs_py.qos import profile_for
 
         obs = graph.observer
-
-        def on_map(m: OccupancyGrid) -> None:
-            self.grid = map_from_msg(m)
-
-        def on_goal(m: PoseStamped) -> None:
-            self.goal = goal_from_msg(m)
-            self.trail = []
-
-        def on_obstacles(m: PointCloud2) -> None:
-            self.obstacles = obstacles_from_msg(m)
-
-        def on_groups(m: PointCloud2) -> None:
-            self.groups = groups_from_msg(m)
-
-        def on_odom(m: Odometry) -> None:
-            odom = odom_from_msg(m)
-            if self.grid is None or self.goal is None:
-                return
-            self.trail.append(odom.xy)
-            people = self.obstacles.xy if self.obstacles is not None else None
-            radius = (
-                float(self.obstacles.radius_m[0])
-                if self.obstacles is not None and len(self.obstacles.radius_m)
-                else 0.3
-            )
-            groups = self.groups.groups if self.groups is not None else []
-            self.frames.append(
-                (
-                    self.grid,
-                    self.goal.xy,
-                    odom.xy,
-                    list(self.trail),
-                    people,
-                    radius,
-                    groups,
-                    odom.stamp_ns,
+        for tp, topic, decode, cb in (
+            (OccupancyGrid, names.MAP, map_from_msg, self.on_map),
+            (PoseStamped, names.GOAL_POSE, goal_from_msg, self.on_goal),
+            (PointCloud2, names.OBSTACLES, obstacles_from_msg, self.on_obstacles),
+            (PointCloud2, names.GROUPS, groups_from_msg, self.on_groups),
+            (Odometry, names.ODOM, odom_from_msg, self.on_odom),
+        ):
+            self._subs.append(
+                obs.create_subscription(
+                    tp, topic, lambda m, d=decode, c=cb: c(d(m)), profile_for(topic)
                 )
             )
 
-        for tp, topic, cb in (
-            (OccupancyGrid, names.MAP, on_map),
-            (PoseStamped, names.GOAL_POSE, on_goal),
-            (PointCloud2, names.OBSTACLES, on_obstacles),
-            (PointCloud2, names.GROUPS, on_groups),
-            (Odometry, names.ODOM, on_odom),
-        ):
-            self._subs.append(obs.create_subscription(tp, topic, cb, profile_for(topic)))
-
-    def save(self, out: str, scenario: str, label: str) -> Path:
+    def save(self, out: str, title: str, fps: int = 8, max_frames: int | None = 400) -> Path:
+        """Write the frames (every k-th, so at most ``max_frames``) to a GIF or MP4."""
         from types import SimpleNamespace
 
         import numpy as np
@@ -277,12 +428,12 @@ class _Recorder:
         from sango_sim.rendering import Renderer, save_animation
         from sango_sim.worlds.grid import GridMap
 
-        stride = max(1, len(self.frames) // 400)
+        stride = max(1, len(self.frames) // max_frames) if max_frames else 1
         renderer = Renderer("rgb_array")
         images = []
         grids: dict[int, GridMap] = {}
         prev: list[Any] = []
-        for k, (grid, goal, agent, trail, people, radius, groups, _) in enumerate(self.frames):
+        for k, (grid, goal, agent, trail, people, radius, groups, _, _) in enumerate(self.frames):
             visible = [g for g in groups if g.visible]
             if k % stride == 0:
                 gm = grids.setdefault(id(grid), GridMap(grid.cells, grid.resolution_m))
@@ -297,10 +448,8 @@ class _Recorder:
                     t=len(trail) - 1,
                 )
                 images.append(
-                    renderer.draw(
-                        state, visible, prev, title=f"{scenario}  {label}  t={len(trail) - 1}"
-                    )
+                    renderer.draw(state, visible, prev, title=f"{title}  t={len(trail) - 1}")
                 )
             prev = visible
         renderer.close()
-        return save_animation(images, out, fps=8)
+        return save_animation(images, out, fps=fps)

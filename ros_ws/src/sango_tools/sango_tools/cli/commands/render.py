@@ -1,15 +1,33 @@
-"""``sango render``: one episode to GIF/MP4 (groups drawn cyan, previous ones dark green)."""
+"""``sango render``: one episode to GIF/MP4 (groups drawn cyan, previous ones dark green).
+
+With ``--bag DIR`` it draws a recorded run (``sango demo --bag``, ``sango record``) from the
+bag alone: the map from ``map`` (nav_msgs/OccupancyGrid), the robot from ``odom``, people
+from ``obstacles``, groups from ``groups`` and the goal from ``goal_pose``, one frame per
+step (the messages of a step matched by their header stamps).
+"""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
+from typing import Any
 
 from sango_tools.cli.commands.world_args import add_world_args, world_config
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    p = sub.add_parser("render", help="render one episode to a GIF or MP4")
+    p = sub.add_parser("render", help="render one episode (or a recorded bag) to a GIF or MP4")
     add_world_args(p)
+    # --bag is a third choice beside --scenario and --blueprint (exactly one is required).
+    p._mutually_exclusive_groups[0].add_argument(
+        "--bag", metavar="DIR", help="draw a recorded run from this rosbag2 directory"
+    )
+    p.add_argument(
+        "--episode",
+        type=int,
+        default=None,
+        help="with --bag: only this episode (1 = the first in the bag; default: all)",
+    )
     p.add_argument(
         "--policy",
         default=None,
@@ -34,6 +52,12 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.out.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--out {args.out}: must end in .gif or .mp4")
+    if args.fps < 1:
+        raise UsageError(f"--fps must be >= 1, got {args.fps}")
+    if args.bag:
+        return run_bag(args)
+    if args.episode is not None:
+        raise UsageError("--episode goes with --bag")
     label, cfg = world_config(args)
     grouping = not args.no_grouping
     agent, policy_name = make_agent(
@@ -52,3 +76,119 @@ def run(args: argparse.Namespace) -> int:
     out = save_animation(frames, args.out, fps=args.fps)
     print(f"{out}: {len(frames)} frames, outcome {result.outcome}, policy {policy_name}")
     return 0
+
+
+def run_bag(args: argparse.Namespace) -> int:
+    """Draw a recorded run from a bag's map, goal_pose, odom, obstacles and groups."""
+    from pathlib import Path
+
+    from sango_tools.cli.errors import UsageError
+    from sango_tools.record import RecordError, bag_info
+
+    for flag, value in (
+        ("--policy", args.policy),
+        ("--no-grouping", args.no_grouping or None),
+        ("--max-steps", args.max_steps),
+        ("--config", args.config),
+        ("--dynamic", args.dynamic),
+        ("--grid-scale", args.grid_scale),
+    ):
+        if value is not None:
+            raise UsageError(f"{flag} does not go with --bag (the bag has the run)")
+    if args.episode is not None and args.episode < 1:
+        raise UsageError(f"--episode must be >= 1, got {args.episode}")
+    if not Path(args.out).resolve().parent.is_dir():
+        raise UsageError(f"--out {args.out}: directory does not exist")
+    try:
+        info = bag_info(args.bag)
+        frames, outcomes = bag_frames(args.bag)
+    except RecordError as exc:
+        raise UsageError(f"--bag {exc}") from None
+    if not frames.frames:
+        raise UsageError(f"--bag {args.bag}: no map, goal_pose and odom to draw")
+    episodes = sorted({f[-1] for f in frames.frames})
+    if args.episode is not None:
+        if args.episode > len(episodes):
+            raise UsageError(f"--episode {args.episode}: the bag has {len(episodes)} episodes")
+        keep = episodes[args.episode - 1]
+        frames.frames = [f for f in frames.frames if f[-1] == keep]
+    scenario = info.custom_data.get("sango.scenario") or next(
+        (o.get("scenario") for o in outcomes if o.get("scenario")), Path(args.bag).name
+    )
+    policy = info.custom_data.get("sango.policy", "")
+    title = f"{scenario}  {policy}".rstrip()
+    out = frames.save(args.out, title, fps=args.fps)
+    shown = 1 if args.episode is not None else len(episodes)
+    print(
+        f"{out}: {len(frames.frames)} steps of {shown} episode{'s' if shown != 1 else ''} "
+        f"from {args.bag}"
+        + (f" ({', '.join(o['outcome'] for o in outcomes)})" if outcomes else "")
+    )
+    return 0
+
+
+def bag_frames(path: str) -> tuple[Any, list[dict[str, Any]]]:
+    """(Frames, episode records) of a bag: each step's odom with the map and goal of its
+    episode and the obstacles and groups of the same stamp (else the latest before)."""
+    import bisect
+
+    from sango_msgs_py import MessageError, names
+    from sango_msgs_py.episode import episode_from_msg
+    from sango_msgs_py.grid_map import map_from_msg
+    from sango_msgs_py.groups import groups_from_msg
+    from sango_msgs_py.obstacles import obstacles_from_msg
+    from sango_msgs_py.odom import goal_from_msg, odom_from_msg
+    from sango_tools.cli.commands.demo import Frames
+    from sango_tools.record import full_name, read_messages
+
+    decoders: dict[str, Callable[[Any], Any]] = {
+        full_name(names.MAP): map_from_msg,
+        full_name(names.GOAL_POSE): goal_from_msg,
+        full_name(names.ODOM): odom_from_msg,
+        full_name(names.OBSTACLES): obstacles_from_msg,
+        full_name(names.GROUPS): groups_from_msg,
+        full_name(names.EPISODE): episode_from_msg,
+    }
+    by_topic: dict[str, dict[int, Any]] = {t: {} for t in decoders}
+    outcomes: list[dict[str, Any]] = []
+    for topic, _, msg in read_messages(path, decoders):
+        try:
+            data = decoders[topic](msg)
+        except MessageError:
+            continue  # a malformed message draws nothing, as the nodes would reject it
+        if topic == full_name(names.EPISODE):
+            if data.get("outcome") != "reset":
+                outcomes.append(data)
+            continue
+        by_topic[topic][data.stamp_ns] = data
+
+    def latest(topic: str) -> Callable[[int], Any]:
+        stamps = sorted(by_topic[topic])
+
+        def at(stamp: int) -> Any:
+            k = bisect.bisect_right(stamps, stamp)
+            return by_topic[topic][stamps[k - 1]] if k else None
+
+        return at
+
+    grid_at, goal_at = latest(full_name(names.MAP)), latest(full_name(names.GOAL_POSE))
+    people_at, groups_at = latest(full_name(names.OBSTACLES)), latest(full_name(names.GROUPS))
+    frames = Frames()
+    grid = goal = None
+    for stamp, odom in sorted(by_topic[full_name(names.ODOM)].items()):
+        g, gl = grid_at(stamp), goal_at(stamp)
+        if g is not None and g is not grid:
+            grid = g
+            frames.on_map(g)
+        if gl is not None and gl is not goal:
+            goal = gl
+            frames.on_goal(gl)
+        # People and groups of this step (else the latest of this episode).
+        start = goal.stamp_ns if goal is not None else 0
+        for value, feed in (
+            (people_at(stamp), frames.on_obstacles),
+            (groups_at(stamp), frames.on_groups),
+        ):
+            feed(value if value is not None and value.stamp_ns >= start else None)
+        frames.on_odom(odom)
+    return frames, outcomes

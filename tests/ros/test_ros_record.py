@@ -1,0 +1,369 @@
+"""Recording: ``sango demo --bag`` and ``sango record`` write rosbag2/MCAP directories that a
+different library reads back (``mcap`` + ``mcap-ros2-support``, decoding with the schemas
+stored in the file), with the graph's topics, real types, offered QoS, /clock timestamps and
+the same values the project's decoders give; ``sango render --bag`` draws one."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from collections import defaultdict
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
+
+from sango_msgs_py.groups import groups_from_msg
+from sango_msgs_py.odom import odom_from_msg
+from sango_msgs_py.scan import scan_from_msg
+from sango_tools import ros_graph
+from sango_tools.ros_graph import RosGraph, node_from_graph
+
+pytestmark = pytest.mark.ros
+
+TYPES = {
+    "/scan": "sensor_msgs/msg/LaserScan",
+    "/odom": "nav_msgs/msg/Odometry",
+    "/goal_pose": "geometry_msgs/msg/PoseStamped",
+    "/map": "nav_msgs/msg/OccupancyGrid",
+    "/obstacles": "sensor_msgs/msg/PointCloud2",
+    "/groups": "sensor_msgs/msg/PointCloud2",
+    "/groups/markers": "visualization_msgs/msg/MarkerArray",
+    "/episode": "std_msgs/msg/String",
+    "/cmd_move": "std_msgs/msg/UInt8",
+    "/cmd_move/stamp": "std_msgs/msg/Header",
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/sim_node/loop_stats": "std_msgs/msg/String",
+}
+SIM_STATE = ("/scan", "/odom", "/obstacles")
+
+
+def sango(*args: str) -> list[str]:
+    return [sys.executable, "-m", "sango_tools.cli.main", *args]
+
+
+def _env(domain: int) -> dict[str, str]:
+    return {
+        **os.environ,
+        "ROS_DOMAIN_ID": str(domain),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+        "PYTHONUNBUFFERED": "1",
+    }
+
+
+def _stamp(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec)
+
+
+class Bag:
+    """A bag read back with mcap + mcap-ros2-support only (never rosbags, the writer)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.meta = yaml.safe_load((path / "metadata.yaml").read_text())[
+            "rosbag2_bagfile_information"
+        ]
+        files = self.meta["relative_file_paths"]
+        assert len(files) == 1 and files[0].endswith(".mcap")
+        self.mcap = path / files[0]
+        self.msgs: dict[str, list[tuple[int, Any, bytes]]] = defaultdict(list)
+        self.schemas: dict[str, tuple[str, str]] = {}
+        with self.mcap.open("rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            self.header = reader.get_header()
+            summary = reader.get_summary()
+            assert summary is not None
+            self.channel_qos = {
+                c.topic: c.metadata.get("offered_qos_profiles", "")
+                for c in summary.channels.values()
+            }
+            for schema, channel, message, decoded in reader.iter_decoded_messages(
+                log_time_order=True
+            ):
+                assert channel.message_encoding == "cdr"
+                self.schemas[channel.topic] = (schema.name, schema.encoding)
+                self.msgs[channel.topic].append((message.log_time, decoded, message.data))
+
+    def count(self, topic: str) -> int:
+        return len(self.msgs.get(topic, []))
+
+    def last_loop_stats(self) -> dict[str, Any]:
+        return json.loads(self.msgs["/sim_node/loop_stats"][-1][1].data)
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[Path, str, Bag]]:
+    tmp = tmp_path_factory.mktemp("demo-bag")
+    bag_dir = tmp / "run"
+    domain = ros_graph.private_domain_id()
+    out = subprocess.run(
+        sango(
+            "demo",
+            "--episodes",
+            "1",
+            "--bag",
+            str(bag_dir),
+            "--json",
+            str(tmp / "ep.json"),
+            "--domain-id",
+            str(domain),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=180,
+        env=_env(domain),
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    yield bag_dir, out.stdout, Bag(bag_dir)
+
+
+def test_demo_bag_has_every_graph_topic_with_types_and_offered_qos(
+    demo_run: tuple[Path, str, Bag],
+) -> None:
+    bag_dir, stdout, bag = demo_run
+    assert re.search(rf"{re.escape(str(bag_dir))}: \d+ messages on 12 topics", stdout), stdout
+    meta = bag.meta
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap"
+    assert bag.header.profile == "ros2"
+    topics = {t["topic_metadata"]["name"]: t for t in meta["topics_with_message_count"]}
+    assert {n: t["topic_metadata"]["type"] for n, t in topics.items()} == TYPES
+    assert {n: s[0] for n, s in bag.schemas.items()} == TYPES
+    assert {s[1] for s in bag.schemas.values()} == {"ros2msg"}
+    for name, t in topics.items():
+        assert t["message_count"] == bag.count(name), name
+        assert t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+        offered = t["topic_metadata"]["offered_qos_profiles"]
+        assert len(offered) == 1, (name, offered)  # one publisher each
+        assert bag.channel_qos[name], name  # also in the MCAP channel metadata
+        want_rel = "best_effort" if name == "/scan" else "reliable"
+        want_dur = "transient_local" if name in ("/map", "/goal_pose") else "volatile"
+        assert (offered[0]["reliability"], offered[0]["durability"]) == (want_rel, want_dur)
+    assert sum(t["message_count"] for t in topics.values()) == meta["message_count"]
+    assert meta["custom_data"]["sango.time_source"] == "clock"
+    assert meta["custom_data"]["sango.scenario"] == "env-1"
+
+
+def test_demo_bag_counts_match_what_the_sim_published(demo_run: tuple[Path, str, Bag]) -> None:
+    bag_dir, _, bag = demo_run
+    stats = bag.last_loop_stats()
+    record = json.loads((bag_dir.parent / "ep.json").read_text())[0]
+    assert stats["episodes_done"] == 1 and stats["episodes_started"] == 1
+    steps = stats["steps"]
+    assert steps == record["steps"] > 0
+    for topic in (*SIM_STATE, "/clock"):  # one per step plus each episode's first state
+        assert bag.count(topic) == steps + stats["episodes_started"], topic
+    assert bag.count("/episode") == 1
+    assert json.loads(bag.msgs["/episode"][0][1].data)["outcome"] == record["outcome"]
+    assert bag.count("/map") == bag.count("/goal_pose") == 2  # this episode's and the next's
+    odom_stamps = [_stamp(m) for _, m, _ in bag.msgs["/odom"]]
+    assert odom_stamps == sorted(set(odom_stamps))
+    for topic in ("/scan", "/obstacles", "/groups"):
+        stamps = {_stamp(m) for _, m, _ in bag.msgs[topic]}
+        assert stamps <= set(odom_stamps), topic
+    assert bag.count("/groups") >= steps // 2
+
+
+def test_demo_bag_timestamps_are_clock_time(demo_run: tuple[Path, str, Bag]) -> None:
+    _, _, bag = demo_run
+    clock = [(t, m.clock.sec * 10**9 + m.clock.nanosec) for t, m, _ in bag.msgs["/clock"]]
+    assert all(t == value for t, value in clock), "a /clock message is stamped with itself"
+    values = {v for _, v in clock}
+    for topic, msgs in bag.msgs.items():
+        assert {t for t, _, _ in msgs} <= values, f"{topic}: a log time that is no /clock time"
+    for topic in SIM_STATE:  # published before their step's /clock: at most their stamp
+        assert all(t <= _stamp(m) for t, m, _ in bag.msgs[topic]), topic
+    times = [t for msgs in bag.msgs.values() for t, _, _ in msgs]
+    assert bag.meta["starting_time"]["nanoseconds_since_epoch"] == min(times)
+    assert bag.meta["duration"]["nanoseconds"] == max(times) - min(times)
+
+
+def test_demo_bag_decodes_like_the_project_decoders(demo_run: tuple[Path, str, Bag]) -> None:
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan, PointCloud2
+
+    _, _, bag = demo_run
+    for _, m, raw in bag.msgs["/scan"]:
+        ours = scan_from_msg(deserialize_message(raw, LaserScan))
+        ranges = np.asarray(m.ranges, dtype=np.float64)
+        ranges = np.where(ranges == np.inf, np.float32(m.range_max), ranges)
+        assert np.array_equal(ours.ranges, ranges)
+        assert ours.stamp_ns == _stamp(m) and ours.frame_id == m.header.frame_id
+        assert ours.angle_increment == m.angle_increment and ours.angle_min == m.angle_min
+    for _, m, raw in bag.msgs["/odom"]:
+        ours = odom_from_msg(deserialize_message(raw, Odometry))
+        p, v = m.pose.pose.position, m.twist.twist.linear
+        assert np.array_equal(ours.xy, [p.x, p.y]) and np.array_equal(ours.vel_xy, [v.x, v.y])
+        assert ours.stamp_ns == _stamp(m)
+    seen_groups = 0
+    for _, m, raw in bag.msgs["/groups"]:
+        ours = groups_from_msg(deserialize_message(raw, PointCloud2))
+        rows = _cloud_rows(m)
+        assert ours.stamp_ns == _stamp(m)
+        ids = [int(i) for i in dict.fromkeys(rows["group_id"].tolist())]
+        assert [g.id for g in ours.groups] == ids
+        for g, xy in zip(ours.groups, ours.member_xy):
+            block = rows[rows["group_id"] == g.id]
+            mem, hull = block[block["kind"] == 0], block[block["kind"] == 1]
+            assert g.members == tuple(int(i) for i in mem["index"])
+            assert g.core == tuple(int(i) for i, c in zip(mem["index"], mem["is_core"]) if c)
+            assert g.centroid == (block["centroid_x"][0], block["centroid_y"][0])
+            assert g.radius_m == block["radius"][0] and g.visible == bool(block["visible"][0])
+            assert np.array_equal(g.hull, np.stack([hull["x"], hull["y"]], axis=1).reshape(-1, 2))
+            assert np.array_equal(xy, np.stack([mem["x"], mem["y"]], axis=1), equal_nan=True)
+            seen_groups += 1
+    assert seen_groups > 0, "the run had no groups to compare"
+
+
+def _cloud_rows(m: Any) -> np.ndarray:
+    """A PointCloud2 decoded by mcap-ros2-support as a numpy structured array (its own
+    fields and offsets, independent of sango_msgs_py.cloud)."""
+    kinds = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+    order = ">" if m.is_bigendian else "<"
+    dtype = np.dtype(
+        {
+            "names": [f.name for f in m.fields],
+            "formats": [order + kinds[f.datatype] for f in m.fields],
+            "offsets": [f.offset for f in m.fields],
+            "itemsize": m.point_step,
+        }
+    )
+    return np.frombuffer(bytes(m.data), dtype=dtype, count=m.width * m.height)
+
+
+def test_render_draws_the_recorded_run(demo_run: tuple[Path, str, Bag], tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    bag_dir, _, bag = demo_run
+    gif = tmp_path / "ep.gif"
+    out = subprocess.run(
+        sango("render", "--bag", str(bag_dir), "--out", str(gif)),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    steps = bag.count("/odom")
+    assert f"{steps} steps of 1 episode" in out.stdout, out.stdout
+    frames = imageio.mimread(gif)
+    assert len(frames) == steps and frames[0].ndim == 3
+    assert len({f.tobytes() for f in frames}) > 1, "the robot moves between frames"
+
+
+def test_record_command_records_a_graph_that_starts_later(tmp_path: Path) -> None:
+    """``sango record --episodes 1 --topics ...`` started before a graph starts here: only
+    those topics, /clock time, and the same odom messages an in-test subscriber received."""
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import String
+    from std_srvs.srv import SetBool
+
+    from sango_msgs_py import names
+    from sango_policy.models import shipped_model_path
+
+    policy = {"policy": "ppo"} if shipped_model_path("env-1", True) else {"policy": "greedy"}
+    graph = RosGraph(
+        [
+            node_from_graph(
+                "sim_node",
+                scenario="env-1",
+                autostart=False,
+                step_on_command=True,
+                rate_hz=20.0,
+                max_episodes=1,
+            ),
+            node_from_graph("grouping_node"),
+            node_from_graph("policy_node", scenario="env-1", grouping=True, **policy),
+        ]
+    )
+    bag_dir = tmp_path / "rec"
+    odom: list[int] = []
+    stats: list[str] = []
+    proc = None
+    try:
+        # The recorder starts first: it finds the topics as the nodes come up.
+        proc = subprocess.Popen(
+            sango(
+                "record",
+                "--out",
+                str(bag_dir),
+                "--episodes",
+                "1",
+                "--timeout-s",
+                "120",
+                "--topics",
+                "scan",
+                "odom",
+                "/episode",
+            ),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=_env(graph.domain_id),
+        )
+        graph.start()
+        graph.wait_connected(90.0)
+        with (
+            graph.subscription(Odometry, names.ODOM, lambda m: odom.append(_stamp(m))) as s1,
+            graph.subscription(
+                String, "/sim_node/loop_stats", lambda m: stats.append(m.data)
+            ) as s2,
+        ):
+            graph.wait_for(
+                lambda: (
+                    all(
+                        graph.has_endpoint("sango_recorder", t, "sub")
+                        for t in ("/scan", "/odom", "/episode", "/clock")
+                    )
+                    and s1.get_publisher_count() > 0
+                    and s2.get_publisher_count() > 0
+                ),
+                60.0,
+                "the subscriptions of sango record and of this test",
+            )
+            graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+            graph.wait_for(lambda: proc.poll() is not None, 120.0, "sango record to finish")
+            graph.wait_for(lambda: '"episodes_done": 1' in (stats or [""])[-1], 10.0, "stats")
+        text = proc.stdout.read() if proc.stdout else ""
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        graph.stop()
+    assert proc.returncode == 0, text
+    assert "/odom [nav_msgs/msg/Odometry]" in text and "(rosbag2, MCAP)" in text, text
+    bag = Bag(bag_dir)
+    assert set(bag.msgs) == {"/scan", "/odom", "/episode"}
+    assert bag.meta["custom_data"]["sango.time_source"] == "clock"
+    assert [_stamp(m) for _, m, _ in bag.msgs["/odom"]] == odom
+    last = json.loads(stats[-1])
+    assert bag.count("/scan") == last["steps"] + last["episodes_started"]
+    assert all(t <= _stamp(m) for t, m, _ in bag.msgs["/odom"])
+
+
+def test_record_bad_output_is_one_error_line(tmp_path: Path) -> None:
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("x")
+    (tmp_path / "file").write_text("x")
+    for out_dir, what in (
+        (tmp_path / "full", "not empty"),
+        (tmp_path / "file" / "bag", "not a directory"),
+    ):
+        out = subprocess.run(
+            sango("record", "--out", str(out_dir), "--duration-s", "1"),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert out.returncode == 2, out.stderr
+        assert out.stderr.startswith("error: --out") and what in out.stderr, out.stderr
+        assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
+    assert not (tmp_path / "file").is_dir()
+    assert os.listdir(tmp_path / "full") == ["x"]

@@ -1,11 +1,12 @@
 """Which paths does a training objective prefer? Discounted returns of the same episodes
 under the paper's reward and under the social objective, before any training.
 
-Each agent (the PPO models shipped before the social objective, the predictive planner with
-and without group zones) drives episodes of env-1..3; every step is priced under each
-objective with :meth:`SangoWorld.reward_terms`, and the return is discounted at the
-objective's gamma. Under an objective whose reward has ``contact_ends``, a path's return stops
-at its first contact with a person (the episode would end there in training).
+Each agent (the PPO models trained under the paper's reward, the ones trained under the social
+objective, the predictive planner with and without group zones) drives episodes of env-1..3;
+every step is priced under each objective with :meth:`SangoWorld.reward_terms`, and the
+return is discounted at the objective's gamma. Under an objective whose reward has
+``contact_ends``, a path's return stops at its first contact with a person (the episode
+would end there in training).
 
 Usage: .venv/bin/python docs/results/objective.py [--episodes N] [--first-seed S] [--json F]
 [SCENARIO ...]. Tuned on seeds 0..29 (``--first-seed 0 --episodes 30``); the committed table
@@ -31,12 +32,10 @@ OLD_MODELS = {
     True: "docs/results/paper/mosang-grouping.zip",
     False: "docs/results/paper/mosang-nogrouping.zip",
 }
+SHIPPED = "sango_policy/sango_policy/models/mosang-eval-{}.zip"
 AGENTS = (  # (label, policy, agent's grouping)
-    (
-        "PPO, social objective (first run)",
-        "/tmp/train-src/runs/social-mix-nogrouping/model.zip",
-        False,
-    ),
+    ("PPO, social objective (shipped)", SHIPPED.format("grouping"), True),
+    ("PPO without grouping, social objective (shipped)", SHIPPED.format("nogrouping"), False),
     ("PPO, paper reward", OLD_MODELS[True], True),
     ("PPO without grouping, paper reward", OLD_MODELS[False], False),
     ("predictive planner, groups", "predictive", True),

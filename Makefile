@@ -21,6 +21,9 @@ $(STAMP): $(METADATA) requirements-dev.txt requirements-ros.txt
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -r requirements-ros.txt -r requirements-dev.txt \
 		$(addprefix -e ,$(PACKAGES))
+	# Compile every numba kernel once now (~16 s on a cold cache), so the first node start,
+	# eval or training run after an install does not (README, "First start").
+	$(PY) -m sango_tools.warmup
 	touch $(STAMP)
 
 setup: $(STAMP)

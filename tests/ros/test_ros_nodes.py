@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import re
 import signal
 import time
 from collections.abc import Iterator
@@ -118,6 +119,11 @@ def test_installed_executable_runs_after_sourcing_setup() -> None:
         g.start()
         g.wait_connected(STARTUP_S)
         assert "sim_node" in g.log_text("sim_node") or g.node_connected("sim_node")
+        # Before the world is built (a cold numba cache compiles for tens of seconds), the
+        # node says so; when it is built, how long it took.
+        text = g.log_text("sim_node")
+        assert "starting: loading scenario env-1 (the first start after an install" in text
+        assert re.search(r"world ready in \d+\.\d s \(", text), text
     finally:
         codes = g.stop()
     assert codes["sim_node"] == 0
@@ -143,10 +149,29 @@ def test_stale_inputs_make_the_policy_publish_stay(graph: RosGraph) -> None:
     tap.spin(1.0)
     late = [m for t, m in tap.moves if t > since]
     assert len(late) >= 3 and set(late) == {STAY}
+    # The warning names what the policy waits for and how old the newest of each is.
+    stale = re.compile(
+        r"inputs stale \(last complete step: [\d.]+ s ago\): waiting for "
+        r"scan \(newest [\d.]+ s old\), odom \(newest [\d.]+ s old\), "
+        r"obstacles \(newest [\d.]+ s old\), groups \(newest [\d.]+ s old\); "
+        r"have map \(newest [\d.]+ s old\), goal_pose \(newest [\d.]+ s old\): publishing STAY"
+    )
+    tap.wait(lambda: stale.search(graph.log_text("policy_node")), 10, "the stale warning")
     graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
     k = len(tap.odom)
     tap.wait(lambda: tap.moved_since(k), 30, "the robot to move again")
-    assert "inputs stale" in graph.log_text("policy_node")
+
+
+def test_a_policy_alone_says_which_inputs_it_waits_for(graph: RosGraph) -> None:
+    graph.start_node(policy_node(policy="greedy"))
+    graph.wait_connected(STARTUP_S)
+    graph.wait_for(lambda: "inputs stale" in graph.log_text("policy_node"), 30, "the warning")
+    none = ", ".join(
+        f"{n} (none received)" for n in ("map", "goal_pose", "scan", "odom", "obstacles", "groups")
+    )
+    assert f"inputs stale (last complete step: none yet): waiting for {none}: publishing STAY" in (
+        graph.log_text("policy_node")
+    )
 
 
 def test_killed_policy_sim_keeps_stepping_agent_stands_restart_moves(graph: RosGraph) -> None:
@@ -184,7 +209,15 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
     pub_groups = obs.create_publisher(PointCloud2, names.GROUPS, profile_for(names.GROUPS))
     pub_move = obs.create_publisher(UInt8, names.CMD_MOVE, profile_for(names.CMD_MOVE))
     pub_map = obs.create_publisher(OccupancyGrid, "/bad/map", profile_for(names.MAP))
-    tap.spin(1.0)  # discovery
+    pubs = (pub_scan, pub_odom, pub_obst, pub_groups, pub_move)
+
+    def matched() -> bool:
+        """Each publisher is matched to every subscription the graph shows on its topic (all
+        of them have the topic's QoS, so all are compatible)."""
+        subs = obs.get_subscriptions_info_by_topic
+        return all(0 < len(subs(p.topic_name)) <= p.get_subscription_count() for p in pubs)
+
+    tap.wait(matched, 30, "the test publishers to match the nodes' subscriptions")
     nan_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)
     nan_scan.ranges[3] = math.nan
     empty_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)

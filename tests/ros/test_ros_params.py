@@ -4,7 +4,6 @@ start (the node exits with status 2) and at runtime (set_parameters fails, nothi
 from __future__ import annotations
 
 import ast
-import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -110,9 +109,9 @@ def test_runtime_changes_apply(graph: RosGraph) -> None:
     assert _set(graph, "grouping_node", eps_m=1.2, min_samples=2)[0].successful
     assert _get(graph, "grouping_node", "min_samples").integer_value == 2
     assert _set(graph, "sim_node", people__n_dynamic=5)[0].successful
-    time.sleep(0.2)
-    assert "apply at the next episode" in graph.log_text("sim_node")
-    assert "group memory cleared" in graph.log_text("grouping_node")
+    # The nodes log the change as they apply it, before they reply.
+    graph.wait_for(lambda: "apply at the next episode" in graph.log_text("sim_node"), 10, "log")
+    graph.wait_for(lambda: "group memory cleared" in graph.log_text("grouping_node"), 10, "log")
 
 
 def test_descriptors_are_served(graph: RosGraph) -> None:

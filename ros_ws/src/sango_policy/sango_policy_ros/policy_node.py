@@ -58,6 +58,8 @@ from sango_sim.scenarios import SCENARIOS, get_scenario
 
 WARN_EVERY_S = 2.0
 POLICIES = ("ppo", "greedy")
+INPUTS = ("map", "goal_pose", "scan", "odom", "obstacles", "groups")
+LATCHED = ("map", "goal_pose")  # one message per episode: old is normal
 
 
 @dataclass(frozen=True)
@@ -210,6 +212,7 @@ class PolicyNode(Node):
         self.odom: OdomData | None = None
         self.obstacles: Obstacles | None = None
         self.groups: GroupsData | None = None
+        self.received: dict[str, float] = {}  # input -> wall time of its newest good message
         self.static: StaticWorld | None = None
         self.static_key: tuple[Any, ...] = ()
         self.last_decided_ns = -1
@@ -301,10 +304,12 @@ class PolicyNode(Node):
     # ------------------------------------------------------------------ inputs
     def _decode(self, what: str, fn: Any, msg: Any) -> Any:
         try:
-            return fn(msg)
+            data = fn(msg)
         except MessageError as exc:
             self._warn(what, f"ignored {what}: {exc}")
             return None
+        self.received[what] = time.monotonic()
+        return data
 
     def _on_map(self, msg: OccupancyGrid) -> None:
         if (grid := self._decode("map", map_from_msg, msg)) is not None:
@@ -450,8 +455,39 @@ class PolicyNode(Node):
         last = self.last_complete_wall
         if last is None or now - last > self.cfg.input_timeout_s:
             age = "none yet" if last is None else f"{now - last:.1f} s ago"
-            self._warn("stale", f"inputs stale (last complete step: {age}): publishing STAY")
+            self._warn(
+                "stale",
+                f"inputs stale (last complete step: {age}): {self._stale_inputs(now)}: "
+                "publishing STAY",
+            )
             self._publish(STAY, None)
+
+    def _stale_inputs(self, now: float) -> str:
+        """Which inputs a decision waits for (none received, or the newest older than
+        ``input_timeout_s``; map and goal_pose only when missing) and how old each is."""
+        inputs = [n for n in INPUTS if n != "groups" or self.cfg.grouping]
+
+        def age(name: str) -> str:
+            t = self.received.get(name)
+            return "none received" if t is None else f"newest {now - t:.1f} s old"
+
+        def waiting(name: str) -> bool:
+            t = self.received.get(name)
+            return t is None or (name not in LATCHED and now - t > self.cfg.input_timeout_s)
+
+        wait = [n for n in inputs if waiting(n)]
+        have = ", ".join(f"{n} ({age(n)})" for n in inputs if n not in wait)
+        if wait:
+            text = "waiting for " + ", ".join(f"{n} ({age(n)})" for n in wait)
+        elif (
+            self.goal is not None
+            and self.map is not None
+            and (self.goal.stamp_ns != self.map.stamp_ns)
+        ):
+            text = "waiting for the map and goal_pose of one episode"
+        else:
+            text = "waiting for scan, odom and obstacles with one stamp"
+        return text + (f"; have {have}" if have else "")
 
 
 def _all_names(cls: type) -> list[str]:

@@ -54,6 +54,7 @@ from sango_sim.config import SimConfig
 from sango_sim.params import from_dict
 from sango_sim.scenarios import get_scenario
 from sango_sim.simulator import Simulator
+from sango_sim.warmup import cache_dir, kernel_stats
 from sango_sim_ros.config import SimNodeConfig
 
 WARN_EVERY_S = 2.0
@@ -115,7 +116,7 @@ class SimNode(Node):
         self.executor_kind = self.cfg.executor
         self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
         self._pending_sim_cfg: SimConfig | None = None
-        self.world = EpisodeMeter(self.sim_cfg, seed=self.cfg.seed)
+        self.world = self._build_world()
         self.episode = 0
         self.episode_seed = self.cfg.seed
         self.next_seed = self.cfg.seed + 1
@@ -157,6 +158,32 @@ class SimNode(Node):
             + (", lockstep" if self.cfg.step_on_command else "")
             + ("" if self.running else ", paused until ~/pause false")
         )
+
+    def _build_world(self) -> EpisodeMeter:
+        """The first episode's world, its kernels compiled (or loaded) before it is returned,
+        with log lines before and after: a cold numba cache takes tens of seconds here."""
+        log = self.get_logger()
+        log.info(
+            f"starting: loading scenario {self.cfg.scenario} (the first start after an "
+            "install compiles the numba kernels, ~30 s; `python -m sango_tools.warmup` "
+            "does it ahead)"
+        )
+        t0 = time.monotonic()
+        world = EpisodeMeter(self.sim_cfg, seed=self.cfg.seed)
+        # A throwaway copy steps once, so the step and metric kernels are compiled now and
+        # not on the first step of the loop (which would stall it for seconds).
+        probe = EpisodeMeter(self.sim_cfg, seed=self.cfg.seed)
+        probe.step(STAY)
+        summarise([probe.stats])
+        compiled, loaded = kernel_stats()
+        how = (
+            f"compiled {compiled} numba kernel signatures into {cache_dir()}; "
+            "later starts load them"
+            if compiled
+            else f"{loaded} numba kernel signatures loaded from the cache"
+        )
+        log.info(f"world ready in {time.monotonic() - t0:.1f} s ({how})")
+        return world
 
     # ------------------------------------------------------------------ parameters
     def _node_config_changed(self, cfg: SimNodeConfig, changed: set[str]) -> None:

@@ -19,8 +19,14 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
 
-DISCOVERY_S = 1.5
+DISCOVERY_S = 10.0
+"""Upper bound of ``list``'s discovery (it returns as soon as the graph has settled)."""
+SETTLE_S = 2.0
+"""``list`` returns once no topic or node has appeared for this long (after the first one).
+On a loaded machine one node's topics can show up 1-2.5 s after the others' (a participant
+that missed the first discovery burst waits for the next announcement), so 1 s misses some."""
 PUBLISHER_WAIT_S = 5.0
+OWN_TOPICS = ("/parameter_events", "/rosout")  # every node has them, this one too
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -34,11 +40,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--wait-s",
         type=float,
         default=None,
-        help="graph discovery time: list waits this long (default 1.5 s), echo and hz up to "
-        "this long for a publisher (default 5 s)",
+        help=f"upper bound of graph discovery: list returns once the graph has settled (at "
+        f"most {DISCOVERY_S:g} s by default, the whole bound on an empty domain); echo and hz "
+        f"wait up to this long for a publisher (default {PUBLISHER_WAIT_S:g} s)",
     )
     ls = tsub.add_parser("list", parents=[common], help="topics and their types")
     ls.add_argument("-t", "--show-types", action="store_true", help="also print the types")
+    ls.add_argument(
+        "--settle-s",
+        type=float,
+        default=SETTLE_S,
+        help="return once no topic or node has appeared for this long (default %(default)s s)",
+    )
     ls.set_defaults(run=run_list)
     echo = tsub.add_parser("echo", parents=[common], help="print a topic's messages")
     echo.add_argument("topic")
@@ -96,29 +109,34 @@ def _spin_for(ex: Any, seconds: float) -> None:
         ex.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
 
 
-def _discover(node: Any, ex: Any, wait_s: float) -> list[tuple[str, list[str]]]:
-    """Topics after at least ``wait_s`` of discovery, longer (up to 3x) while other nodes'
-    topics are still appearing: a busy machine can take seconds to discover a graph."""
+def _discover(
+    node: Any, ex: Any, bound_s: float, settle_s: float = SETTLE_S
+) -> list[tuple[str, list[str]]]:
+    """The graph's topics once discovery has settled: polled every 0.1 s and returned when
+    no topic or node has appeared for ``settle_s`` since another node's first topic did, or
+    at ``bound_s`` at the latest. Discovery trickles in (one participant, then its endpoints,
+    seconds apart on a loaded machine), so a fixed wait either wastes time or misses topics."""
     start = time.monotonic()
-    own = {"/parameter_events", "/rosout"}
-    seen: list[tuple[str, list[str]]] = []
-    stable_since = start
+    seen: Any = None
+    changed = start
     while True:
         _spin_for(ex, 0.1)
         now = time.monotonic()
         topics = sorted(node.get_topic_names_and_types())
-        if topics != seen:
-            seen, stable_since = topics, now
-        foreign = any(name not in own for name, _ in topics)
-        if now - start >= wait_s and (foreign and now - stable_since >= 0.5):
-            return topics
-        if now - start >= 3 * wait_s:
+        state = (topics, sorted(node.get_node_names_and_namespaces()))
+        if state != seen:
+            seen, changed = state, now
+        foreign = any(name not in OWN_TOPICS for name, _ in topics)
+        if (foreign and now - changed >= settle_s) or now - start >= bound_s:
             return topics
 
 
 def run_list(args: argparse.Namespace) -> int:
     with _node(args) as (node, ex):
-        topics = _discover(node, ex, args.wait_s if args.wait_s is not None else DISCOVERY_S)
+        bound = args.wait_s if args.wait_s is not None else DISCOVERY_S
+        topics = _discover(node, ex, bound, args.settle_s)
+        if all(name in OWN_TOPICS for name, _ in topics):
+            print(f"no other node found within {bound:g} s", file=sys.stderr)
         for name, types in topics:
             print(f"{name} [{', '.join(types)}]" if args.show_types else name)
     return 0

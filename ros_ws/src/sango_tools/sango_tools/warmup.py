@@ -1,0 +1,64 @@
+"""``python -m sango_tools.warmup``: compile every numba kernel of the core libraries at once.
+
+The kernels of sango_sim, sango_grouping and sango_policy are compiled on their first call
+and cached on disk (``__pycache__`` beside their sources, or ``$NUMBA_CACHE_DIR``), so the
+first start after an install spends tens of seconds compiling before a node does anything.
+This runs a few steps of every scenario through :class:`sango_policy.world.SangoWorld` (the
+simulator, the group tracker, the observation with every optional entry, the metrics), which
+calls each kernel with the argument types a run passes, and leaves the cache warm for every
+later process: the nodes, ``sango eval``, training. It lives here, at the top of the package
+graph, because it needs all three libraries (``python -m sango_sim.warmup`` covers only the
+simulator's kernels).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterable, Sequence
+
+from sango_sim.warmup import STEPS, timed_warmup
+
+KERNEL_MODULES = (
+    "sango_sim.kernels",
+    "sango_grouping.kernels",
+    "sango_grouping.dbscan",
+    "sango_policy.metrics",
+    "sango_policy.observation",
+)
+"""The modules holding cached kernels (tests/sim/test_sim_warmup.py checks the list)."""
+
+
+def warm_up(names: Iterable[str] | None = None, steps: int = STEPS, seed: int = 0) -> None:
+    """Step every scenario (or ``names``) ``steps`` times with grouping and all observation
+    entries on, observing each step, and summarise the episode's metrics."""
+    from sango_policy.metrics import summarise
+    from sango_policy.observation import ObservationConfig
+    from sango_policy.world import SangoWorld, WorldConfig
+    from sango_sim.actions import N_ACTIONS
+    from sango_sim.scenarios import SCENARIOS, get_scenario
+
+    cfg = WorldConfig(grouping=True, observation=ObservationConfig(move_features=True))
+    for name in names if names is not None else SCENARIOS:
+        world = SangoWorld(get_scenario(name).config, cfg, seed=seed)
+        world.observe()
+        for k in range(steps):
+            world.step(k % N_ACTIONS)
+            world.observe()
+        summarise([world.stats])
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m sango_tools.warmup",
+        description="Compile (or load from the cache) every numba kernel of sango_sim, "
+        "sango_grouping and sango_policy, so the first node start or run does not.",
+    )
+    parser.add_argument("--steps", type=int, default=STEPS, help="steps per scenario")
+    args = parser.parse_args(argv)
+    timed_warmup("the numba kernels", lambda n: warm_up(steps=n), args.steps)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""The warm-ups (``python -m sango_sim.warmup``, ``python -m sango_tools.warmup``) reach every
+cached numba kernel with the argument types a run passes: after them, longer and different
+runs compile nothing new."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sango_sim import kernels
+from sango_sim.params import override
+from sango_sim.scenarios import SCENARIOS, get_scenario
+from sango_sim.simulator import Simulator
+from sango_sim.warmup import kernel_stats, run_scenarios, signatures
+
+ROOT = Path(__file__).resolve().parents[2]
+CORE = ("sango_sim", "sango_grouping", "sango_policy")
+
+
+def _modules_with_cached_kernels() -> set[str]:
+    out = set()
+    for pkg in CORE:
+        base = ROOT / pkg
+        for path in (base / pkg).rglob("*.py"):
+            if re.search(r"@njit\([^)]*cache=True", path.read_text()):
+                out.add(".".join(path.relative_to(base).with_suffix("").parts))
+    return out
+
+
+def test_the_whole_stack_warmup_lists_every_module_with_cached_kernels() -> None:
+    from sango_tools.warmup import KERNEL_MODULES
+
+    assert set(KERNEL_MODULES) == _modules_with_cached_kernels()
+
+
+def test_sim_warmup_reaches_every_simulator_kernel() -> None:
+    run_scenarios()
+    after = signatures([kernels])
+    # Kernels called only from other kernels (the _helpers) are compiled into their callers.
+    public = [k for k in after if not k.rsplit(".", 1)[1].startswith("_")]
+    assert public and all(after[k] >= 1 for k in public), after
+    for name in SCENARIOS:  # longer episodes, people reacting to the robot: nothing new
+        cfg = override(get_scenario(name).config, {"people": {"react_to_robot": True}})
+        sim = Simulator(cfg, seed=5)
+        for k in range(12):
+            sim.step(k % 9)
+    assert signatures([kernels]) == after
+
+
+def test_whole_stack_warmup_covers_training_and_evaluation_paths() -> None:
+    from sango_policy.metrics import summarise
+    from sango_policy.world import SangoWorld, WorldConfig
+    from sango_tools.warmup import KERNEL_MODULES, warm_up
+
+    modules = [importlib.import_module(m) for m in KERNEL_MODULES]
+    warm_up()
+    after = signatures(modules)
+    for grouping in (True, False):  # the default observation, with and without groups
+        for name in ("env-1", "cog-complex", "world-1"):
+            world = SangoWorld(get_scenario(name).config, WorldConfig(grouping=grouping), seed=2)
+            for k in range(10):
+                world.step(k % 9)
+                world.observe()
+            summarise([world.stats])
+    assert signatures(modules) == after
+
+
+@pytest.mark.slow
+def test_after_a_cold_warmup_a_run_compiles_nothing(tmp_path: Path) -> None:
+    """With an empty cache (NUMBA_CACHE_DIR), the warm-up compiles; an evaluation-like run in
+    a new process afterwards only loads from the cache."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    run = [sys.executable, "-m", "sango_tools.warmup"]
+    out = subprocess.run(run, env=env, capture_output=True, text=True, timeout=900)
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"[1-9]\d* kernel signatures compiled", out.stdout), out.stdout
+    check = (
+        "from sango_policy.world import SangoWorld\n"
+        "from sango_policy.metrics import summarise\n"
+        "from sango_sim.scenarios import get_scenario\n"
+        "from sango_sim.warmup import kernel_stats\n"
+        "w = SangoWorld(get_scenario('env-2').config, seed=9)\n"
+        "for k in range(20):\n"
+        "    w.step(k % 9); w.observe()\n"
+        "summarise([w.stats])\n"
+        "print(*kernel_stats())\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", check], env=env, capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr
+    compiled, loaded = (int(x) for x in out.stdout.split())
+    assert compiled == 0 and loaded > 0, out.stdout
+
+
+def test_kernel_stats_counts_this_process() -> None:
+    run_scenarios(["cog-simple"], steps=1)
+    compiled, loaded = kernel_stats()
+    assert compiled + loaded > 0

@@ -7,6 +7,7 @@ B=docs/bench
 .venv/bin/sango bench sim --scenario cog-complex --scaling --json "$B/sim-cog-complex.json"
 .venv/bin/sango bench sim --scenario env-2 --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
-.venv/bin/sango bench train --scenario cog-complex --rounds 5 --json "$B/train-cog-complex.json"
+.venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"
+.venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 --json "$B/train-mix-shipped.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"

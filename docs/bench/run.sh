@@ -11,3 +11,4 @@ B=docs/bench
 .venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 --json "$B/train-mix-shipped.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
+.venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash

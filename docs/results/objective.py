@@ -43,13 +43,10 @@ AGENTS = (  # (label, policy, agent's grouping)
 )
 
 
-SWEEP: tuple[tuple[float, ...], ...] = ()
-"""(personal_zone, group_zone[, zeta[, step[, contact]]]) weights priced besides the presets
-(``--sweep``, as positive costs; the rest default to the social preset's)."""
-
-
-def objectives() -> dict[str, tuple[RewardConfig, bool]]:
-    """name -> (reward, grouping) of each objective priced."""
+def objectives(sweep: tuple[tuple[float, ...], ...] = ()) -> dict[str, tuple[RewardConfig, bool]]:
+    """name -> (reward, grouping) of each objective priced: the presets, then the social
+    objective with each ``sweep`` entry's (personal_zone, group_zone[, zeta[, step[,
+    contact]]]) as positive costs, the rest the social preset's."""
     paper, social = REWARD_PRESETS["paper"], REWARD_PRESETS["social"]
     out = {
         "paper, grouping": (paper, True),
@@ -57,7 +54,7 @@ def objectives() -> dict[str, tuple[RewardConfig, bool]]:
         "social, grouping": (social, True),
         "social, without grouping": (social, False),
     }
-    for w in SWEEP:
+    for w in sweep:
         wp, wg = w[0], w[1]
         zeta = w[2] if len(w) > 2 else social.zeta
         step = -w[3] if len(w) > 3 else social.step
@@ -77,11 +74,16 @@ def objectives() -> dict[str, tuple[RewardConfig, bool]]:
     return out
 
 
-def episode_returns(scenario: str, policy: str, grouping: bool, seeds: range) -> dict:
+def episode_returns(
+    scenario: str,
+    policy: str,
+    grouping: bool,
+    seeds: range,
+    objs: dict[str, tuple[RewardConfig, bool]],
+) -> dict:
     cfg = get_scenario(scenario).config
     agent, _ = make_agent(policy, scenario, cfg, grouping, seed=0)
     world = SangoWorld(cfg, world_config_for(agent, grouping), seed=0)
-    objs = objectives()
     rets: dict[str, list[float]] = {k: [] for k in objs}
     contact_ended: dict[str, int] = dict.fromkeys(objs, 0)
     discomfort = []
@@ -129,16 +131,15 @@ def main() -> int:
         "progress weight zeta, step cost, contact cost)",
     )
     args = ap.parse_args()
-    global SWEEP
-    SWEEP = tuple(tuple(float(x) for x in w.split("/")) for w in args.sweep)  # type: ignore[misc]
+    objs = objectives(tuple(tuple(float(x) for x in w.split("/")) for w in args.sweep))
     seeds = range(args.first_seed, args.first_seed + args.episodes)
     rows = []
     for s in args.scenarios:
         for label, policy, g in AGENTS:
-            r = episode_returns(s, policy, g, seeds)
+            r = episode_returns(s, policy, g, seeds, objs)
             rows.append({"scenario": s, "agent": label, **r})
             print(f"{s} {label}: {json.dumps(r)}", flush=True)
-    names = list(objectives())
+    names = list(objs)
     print(f"\nseeds {seeds.start}..{seeds.stop - 1}, returns discounted at gamma {GAMMA}\n")
     print("| scenario | agent | discomfort | " + " | ".join(names) + " |")
     print("|---|---|---|" + "---|" * len(names))

@@ -30,11 +30,6 @@ from numpy.typing import NDArray
 from sango_sim.errors import ConfigError
 from sango_sim.params import param, validate_fields
 
-PERSONAL_WEIGHT = 150.0
-"""The social preset's price of one unit of personal-zone depth per step (docs/SOCIAL.md)."""
-GROUP_WEIGHT = 3000.0
-"""The social preset's price of one unit of group-zone depth per step (docs/SOCIAL.md)."""
-
 
 @dataclass(frozen=True)
 class RewardConfig:
@@ -59,13 +54,17 @@ class RewardConfig:
     personal_zone: float = param(
         0.0, "per step: personal_zone * sum_i max(0, 1 - d_i / personal_zone_m) (0 = off)"
     )
-    personal_zone_m: float = param(1.2, "personal zone radius (centre distance)", low=0.0)
+    personal_zone_m: float = param(
+        1.2, "personal zone radius (centre distance)", low=0.0, low_open=True
+    )
     group_zone: float = param(
         0.0,
         "per step, grouping only: group_zone * sum_j max(0, 1 - g_j / group_zone_m), g_j the "
         "distance to visible group j's hull (0 = off)",
     )
-    group_zone_m: float = param(1.5, "group zone width around a group's hull", low=0.0)
+    group_zone_m: float = param(
+        1.5, "group zone width around a group's hull", low=0.0, low_open=True
+    )
     contact_ends: bool = param(
         False,
         "contact with a person ends a training episode (terminated); evaluation never ends "
@@ -169,8 +168,8 @@ def compute_reward(
 SOCIAL = RewardConfig(
     collision_person=-1000.0,
     collision_core=-1000.0,
-    personal_zone=-PERSONAL_WEIGHT,
-    group_zone=-GROUP_WEIGHT,
+    personal_zone=-150.0,
+    group_zone=-3000.0,
     zeta=200.0,
     step=-10.0,
     contact_ends=True,

@@ -139,7 +139,6 @@ class EpisodeMeter:
         gd = self.group_distances()
         reward = self._step_reward(info, gd)
         moved = float(np.hypot(*(s.agent_xy - before)))
-        agent_v = (s.agent_xy - before) / s.config.dt_s
         view = info.in_view
         self.stats.add(
             reward=reward,
@@ -148,7 +147,7 @@ class EpisodeMeter:
             centre_dist=info.people_gap_m + contact,
             gap=info.people_gap_m,
             rel_pos=s.crowd.pos[view] - s.agent_xy,
-            rel_vel=s.crowd.vel[view] - agent_v,
+            rel_vel=s.crowd.vel[view] - s.agent_vel,
             contact_m=contact,
             group_dist=gd,
         )

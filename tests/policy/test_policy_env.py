@@ -103,3 +103,43 @@ def test_waypoint_alone_leads_to_the_goal(scenario) -> None:
             if te or tr:
                 break
         assert te, (scenario, seed)
+
+
+def test_contact_ends_a_training_episode_only_under_contact_ends() -> None:
+    """Under the social preset the first contact is `terminated`; under the paper's reward
+    the same episode goes on (evaluation's protocol)."""
+    from sango_policy.reward import reward_preset
+
+    def first_contact(reward) -> tuple[int, bool, bool]:
+        env = SangoEnv(scenario="cog-complex", reward=reward)
+        env.reset(seed=3)
+        for t in range(env.world.sim.config.tau):
+            _, _, term, trunc, info = env.step(8)  # stand still: people walk into the robot
+            if info["collision"] == "dynamic" or term or trunc:
+                return t, term, trunc
+        raise AssertionError("no contact in the episode")
+
+    t_social, term_social, _ = first_contact(reward_preset("social"))
+    t_paper, term_paper, trunc_paper = first_contact(reward_preset("paper"))
+    assert t_social == t_paper  # the same step: the reward does not change the world
+    assert term_social and not term_paper and not trunc_paper
+
+
+def test_people_velocities_are_relative_to_the_robot() -> None:
+    from sango_policy.observation import ObservationConfig, build_observation
+    from sango_policy.world import observation_input
+
+    env = SangoEnv(scenario="cog-complex")
+    env.reset(seed=1)
+    env.step(3)  # one move right: the robot has a velocity now
+    inp = observation_input(env.world.sim, env.world.groups)
+    assert np.hypot(*inp.agent_vel) > 0
+    rel = build_observation(inp, ObservationConfig(), True)
+    world = build_observation(inp, ObservationConfig(relative_velocity=False), True)
+    speed = ObservationConfig().max_speed_mps
+    present = rel["people"].reshape(-1, 6)[:, 5] > 0
+    assert present.any() and "motion" in rel and "motion" not in world
+    delta = (world["people"].reshape(-1, 6) - rel["people"].reshape(-1, 6))[present, 3:5]
+    expected = np.clip(inp.agent_vel / speed, -1, 1).astype(np.float32)
+    np.testing.assert_allclose(delta, np.broadcast_to(expected, delta.shape), atol=1e-6)
+    np.testing.assert_allclose(rel["motion"], expected)

@@ -64,3 +64,37 @@ def test_terms_finite_and_contact_guarded(ds) -> None:
     assert all(math.isfinite(v) for v in t.as_dict().values())
     n_touch = sum(d <= 0.6 for d in ds)
     assert t.collision_person == -30 * n_touch
+
+
+def test_social_zone_terms_price_the_metric_depths() -> None:
+    from sango_policy.reward import reward_preset
+
+    social = reward_preset("social")
+    kw = dict(
+        people_dist_m=np.array([0.6, 1.2, 3.0]),  # at 0.6 m: depth 0.5; at 1.2 m and beyond: 0
+        contact_m=0.5,
+        core_mask=np.zeros(3, bool),
+        boundary_mask=np.zeros(3, bool),
+        blocked="none",
+        boundary_dist_m=5.0,
+        dist_to_goal_m=9.5,
+        prev_dist_to_goal_m=10.0,
+        reached_goal=False,
+        timeout=False,
+        group_dist_m=np.array([0.0, 0.75, 2.0]),  # group-zone depths 1, 0.5, 0
+    )
+    t = compute_reward(social, grouping=True, **kw)
+    assert t.personal_zone == pytest.approx(social.personal_zone * 0.5)
+    assert t.group_zone == pytest.approx(social.group_zone * 1.5)
+    assert t.progress == pytest.approx(0.5 * social.zeta)
+    assert compute_reward(social, grouping=False, **kw).group_zone == 0.0
+    paper = compute_reward(RewardConfig(), grouping=True, **kw)
+    assert paper.personal_zone == 0.0 and paper.group_zone == 0.0
+    assert social.contact_ends and not RewardConfig().contact_ends
+    with pytest.raises(ValueError, match="unknown reward preset"):
+        reward_preset("nope")
+
+
+def test_zone_radii_must_be_positive() -> None:
+    with pytest.raises(ValueError, match=r"reward\.personal_zone_m"):
+        RewardConfig(personal_zone_m=0.0)

@@ -22,3 +22,9 @@ W=(--blueprint "$U/unseen.png" --dynamic 25 --grid-scale 0.6 --episodes "$N")
 .venv/bin/sango eval "${W[@]}" --no-grouping --policy "$OUT/paper/mosang-nogrouping.zip" --json "$U/paper-nogrouping.json" > /dev/null
 .venv/bin/sango eval "${W[@]}" --policy predictive --json "$U/predictive.json" > /dev/null
 .venv/bin/sango eval "${W[@]}" --policy predictive --no-grouping --json "$U/predictive-nogrouping.json" > /dev/null
+# The first objective's models (docs/SOCIAL.md, section 1), on seeds 500..529.
+F=docs/results/social/first-run
+for env in env-1 env-2 env-3; do
+  .venv/bin/sango eval --scenario "$env" --episodes 30 --seed 500 --policy "$F/mix-grouping.zip" --json "$F/$env-sango.json" > /dev/null
+  .venv/bin/sango eval --scenario "$env" --episodes 30 --seed 500 --no-grouping --policy "$F/mix-nogrouping.zip" --json "$F/$env-nogrouping.json" > /dev/null
+done

@@ -224,7 +224,6 @@ class SimNode(Node):
         self.pub_goal.publish(goal_msg)
         self.state_published = False
         self.fresh_move = None
-        self.prev_xy = sim.agent_xy.copy()
 
     def _publish_outcome(self, outcome: str) -> None:
         stats = self.world.stats
@@ -302,9 +301,7 @@ class SimNode(Node):
     def _publish_state(self) -> None:
         sim = self.world.sim
         ns = self.clock_ns
-        vel = (sim.agent_xy - self.prev_xy) / sim.config.dt_s
-        self.prev_xy = sim.agent_xy.copy()
-        odom, scan, obstacles = state_messages(sim, vel, ns)
+        odom, scan, obstacles = state_messages(sim, sim.agent_vel, ns)
         self.publish_wall_ns = time.monotonic_ns()
         self.echoed = False
         self.unanswered[ns] = self.publish_wall_ns

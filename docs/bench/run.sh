@@ -4,7 +4,7 @@
 # should be running: the machine has two cores and time here is noisy)
 set -euo pipefail
 B=docs/bench
-.venv/bin/sango bench sim --scenario cog-complex --scaling --json "$B/sim-cog-complex.json"
+.venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
 .venv/bin/sango bench sim --scenario env-2 --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
 .venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"

@@ -1,29 +1,77 @@
-"""Where an env step's time goes: wraps the main calls of one SangoEnv with timers.
+"""Where an env step's time goes, on training's envs: timers around the main calls.
 
-Usage: .venv/bin/python docs/bench/step_breakdown.py [SCENARIO] [STEPS]
-Prints microseconds per env step for each wrapped call (nested calls are also counted in
-their callers; the timers add about a microsecond each).
+Usage: .venv/bin/python docs/bench/step_breakdown.py [SCENARIOS] [STEPS] [--policy MODEL]
+
+SCENARIOS is one scenario or a training mix (env-1,env-2,env-3). The envs are stepped as
+training steps one process's envs (train.n_envs SANGO envs in a SangoVecEnv). With --policy the
+workload is training's real one: the model's observation, the social objective, actions from
+the model's weights (so episodes are a trained agent's); without it, the paper's reward and
+uniform random actions. Prints microseconds per env step for each timed call; nested calls are
+also counted in their callers, every timer adds about a microsecond, and the model's inference
+is not counted.
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 import time
 from collections import defaultdict
 from typing import Any
 
 import numpy as np
 
-from sango_policy import world as world_mod
+from sango_grouping.tracker import GroupTracker
+from sango_policy import vec_env, world
 from sango_policy.env import SangoEnv
-from sango_sim.pedestrians import orca
+from sango_policy.metrics import EpisodeStats
+from sango_policy.training import TrainConfig
+from sango_sim.pedestrians.crowd import Crowd
+from sango_sim.pedestrians.orca import OrcaCrowd
+from sango_sim.sensors.lidar import Lidar
+from sango_sim.simulator import Simulator
+
+ROWS = [
+    ("env step, all of it", None, None),
+    ("simulator step", Simulator, "step"),
+    ("  people", Crowd, "step"),
+    ("    ORCA (pyrvo)", OrcaCrowd, "velocities"),
+    ("  LiDAR", Lidar, "scan_both"),
+    ("episode start (reset)", SangoEnv, "begin"),
+    ("  simulator reset", Simulator, "reset"),
+    ("group tracker", GroupTracker, "update"),
+    ("observation input", world.SangoWorld, "observation_input"),
+    ("observation (all envs, one call)", vec_env.SangoVecEnv, "_observe"),
+    ("reward", world.SangoWorld, "_step_reward"),
+    ("metrics", EpisodeStats, "add"),
+]
 
 
 def main() -> int:
-    scenario = sys.argv[1] if len(sys.argv) > 1 else "cog-complex"
-    steps = int(sys.argv[2]) if len(sys.argv) > 2 else 5000
-    env = SangoEnv(scenario=scenario)
-    env.reset(seed=0)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("scenarios", nargs="?", default="cog-complex")
+    ap.add_argument("steps", nargs="?", type=int, default=5000)
+    ap.add_argument("--policy", default=None, help="a model zip: training's real workload")
+    args = ap.parse_args()
+    names = tuple(args.scenarios.split(","))
+    model: Any = None
+    kwargs: dict[str, Any] = {}
+    if args.policy:
+        import torch
+
+        from sango_policy.agents.ppo import load_ppo, model_observation_config
+        from sango_policy.reward import reward_preset
+
+        torch.set_num_threads(1)
+        model = load_ppo(args.policy)
+        kwargs = {
+            "observation": model_observation_config(args.policy),
+            "grouping": "groups" in model.observation_space.spaces,
+            "reward": reward_preset("social"),
+        }
+    n = TrainConfig().n_envs
+    venv = vec_env.SangoVecEnv(
+        [lambda: SangoEnv(scenario=names[0], scenarios=names, **kwargs) for _ in range(n)]
+    )
     spent: dict[str, float] = defaultdict(float)
 
     def timed(owner: Any, name: str, label: str) -> None:
@@ -38,33 +86,33 @@ def main() -> int:
 
         setattr(owner, name, wrapper)
 
-    w = env.world
-    timed(w.sim, "step", "simulator step")
-    timed(w.sim, "reset", "simulator reset")
-    timed(w.sim.lidar.__class__, "scan_both", "  LiDAR")
-    timed(orca.OrcaCrowd, "velocities", "  ORCA (pyrvo)")
-    timed(w, "_track", "group tracker")
-    timed(w, "observe", "observation")
-    timed(world_mod, "compute_reward", "reward")
-    timed(w.stats.__class__, "add", "metrics")
-    acts = np.random.default_rng(0).integers(0, 9, steps + 500).tolist()
-
-    def run(actions: list[int]) -> float:
-        t = time.perf_counter()
-        for a in actions:
-            _, _, term, trunc, _ = env.step(a)
-            if term or trunc:
-                env.reset()
-        return time.perf_counter() - t
-
-    run(acts[:500])  # warm-up (compiled kernels, caches)
-    spent.clear()
-    total = run(acts[500:])
-    print(f"{scenario}: {1e6 * total / steps:.0f} us per env step ({steps} random-action steps)")
-    order = ["simulator step", "  ORCA (pyrvo)", "  LiDAR", "simulator reset", "group tracker",
-             "observation", "reward", "metrics"]  # fmt: skip
-    for label in order:
-        print(f"  {label:18s} {1e6 * spent[label] / steps:7.1f} us")
+    for label, owner, name in ROWS:
+        if owner is not None and name is not None:
+            timed(owner, name, label)
+    venv.seed(0)
+    obs = venv.reset()
+    rng = np.random.default_rng(0)
+    warm = 200
+    steps = episodes = 0
+    while steps < warm + args.steps:
+        if steps == warm:  # compiled kernels loaded, caches filled as in a running training
+            spent.clear()
+            episodes = 0
+        a = model.predict(obs, deterministic=True)[0] if model else rng.integers(9, size=n)
+        t0 = time.perf_counter()
+        obs, _, dones, _ = venv.step(a)
+        spent[ROWS[0][0]] += time.perf_counter() - t0
+        episodes += int(dones.sum())
+        steps += n
+    done = steps - warm
+    print(
+        f"{args.scenarios}{' (' + args.policy + ')' if args.policy else ''}: "
+        f"{1e6 * spent[ROWS[0][0]] / done:.0f} us per env step, {n} envs, {done} steps, "
+        f"{done / max(1, episodes):.0f} steps per episode"
+    )
+    for label, *_ in ROWS[1:]:
+        print(f"  {label:34s} {1e6 * spent[label] / done:7.1f} us")
+    venv.close()
     return 0
 
 

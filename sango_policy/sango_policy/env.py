@@ -94,18 +94,32 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, NDArray[np.float32]], dict[str, Any]]:
+        info = self.begin(seed=seed, options=options)
+        return self.world.observe(), info
+
+    def begin(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> dict[str, Any]:
+        """:meth:`reset` without the observation (:class:`~sango_policy.vec_env.SangoVecEnv`
+        observes all its envs in one call); returns the reset's info."""
         super().reset(seed=seed)
         k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
         self.world = self.worlds[k]
-        sim_seed = int(self.np_random.integers(2**31 - 1))
-        obs = self.world.reset(sim_seed)
-        return obs, {"scenario": self.scenario_names[k]}
+        self.world.begin(int(self.np_random.integers(2**31 - 1)))
+        return {"scenario": self.scenario_names[k]}
 
     def step(
         self, action: Any
     ) -> tuple[dict[str, NDArray[np.float32]], float, bool, bool, dict[str, Any]]:
-        info, terms = self.world.step(int(action))
+        reward, terminated, truncated, out = self.advance(action)
         obs = self.world.observe()
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, out
+
+    def advance(self, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
+        """:meth:`step` without the observation: (reward, terminated, truncated, info)."""
+        info, terms = self.world.step(int(action))
         stats = self.world.stats
         out: dict[str, Any] = {
             "scenario": self.scenario_names[self.worlds.index(self.world)],
@@ -125,9 +139,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
                 "return": stats.ret,
                 "steps": float(stats.steps),
             }
-        if self.render_mode == "human":
-            self.render()
-        return obs, terms.total, terminated, truncated, out
+        return terms.total, terminated, truncated, out
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode is None:

@@ -6,6 +6,7 @@ training and on the robot is the same function of the same state (no train/deplo
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -308,14 +309,197 @@ def _group_features(
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def observation_layout(cfg: ObservationConfig, grouping: bool) -> dict[str, tuple[int, int]]:
+    """Each entry's (start, stop) columns in the rows :func:`build_observations` fills, in
+    the order the builder writes them."""
+    sizes = {
+        "agent": 2,
+        "goal": 3,
+        "waypoint": 2,
+        "scan": cfg.scan_bins,
+        "static": 3 * cfg.static_sectors,
+        "people": 6 * cfg.k_people,
+    }
+    if grouping:
+        sizes["groups"] = 6 * cfg.k_groups
+    if cfg.relative_velocity:
+        sizes["motion"] = 2
+    if cfg.move_features:
+        sizes["moves"] = N_MOVES * (2 if grouping else 1)
+    out, a = {}, 0
+    for k, n in sizes.items():
+        out[k] = (a, a + n)
+        a += n
+    return out
+
+
 @njit(cache=True, nogil=True)
-def _unit(v: NDArray[np.float64]) -> NDArray[np.float32]:
-    """``np.clip(v, -1, 1).astype(np.float32)`` (NaN stays NaN) in one compiled pass."""
-    out = np.empty(v.shape[0], dtype=np.float32)
+def _put(row: NDArray[np.float32], a: int, v: NDArray[np.float64]) -> int:
+    """``row[a:a+len(v)] = clip(v, -1, 1)`` as float32 (NaN stays NaN); the next column."""
     for i in range(v.shape[0]):
         x = v[i]
-        out[i] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
-    return out
+        row[a + i] = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+    return a + v.shape[0]
+
+
+@njit(cache=True, nogil=True)
+def _observe_batch(
+    out: NDArray[np.float32],
+    states: NDArray[np.float64],
+    scans: NDArray[np.float64],
+    scan_off: NDArray[np.int64],
+    static_scans: NDArray[np.float64],
+    static_off: NDArray[np.int64],
+    people_xy: NDArray[np.float64],
+    people_off: NDArray[np.int64],
+    people_vel: NDArray[np.float64],
+    vel_off: NDArray[np.int64],
+    views: NDArray[np.float64],
+    views_off: NDArray[np.int64],
+    deltas: NDArray[np.float64],
+    range_m: float,
+    view_range_m: float,
+    max_speed: float,
+    lookahead: float,
+    max_group_size: int,
+    scan_bins: int,
+    sectors: int,
+    k_people: int,
+    k_groups: int,
+    grouping: bool,
+    relative: bool,
+    moves: bool,
+) -> None:
+    """Row ``e`` of ``out``: the observation of state ``e`` (``states`` columns: agent x, y,
+    goal x, y, waypoint x, y, world width, height, scan angle_min, step_m, dt_s, agent vx, vy;
+    the ragged inputs are concatenated, state ``e`` owning rows ``off[e]:off[e+1]``)."""
+    for e in range(out.shape[0]):
+        s = states[e]
+        ax, ay = s[0], s[1]
+        row = out[e]
+        agent, goal, waypoint = _goal_features(
+            ax, ay, s[2], s[3], s[4], s[5], s[6], s[7], lookahead
+        )
+        pxy = people_xy[people_off[e] : people_off[e + 1]]
+        pv = people_vel[vel_off[e] : vel_off[e + 1]]
+        avx, avy = (s[11], s[12]) if relative else (0.0, 0.0)
+        scan, static, people = _sensor_features(
+            scans[scan_off[e] : scan_off[e + 1]],
+            static_scans[static_off[e] : static_off[e + 1]],
+            s[8],
+            ax,
+            ay,
+            pxy,
+            pv,
+            range_m,
+            view_range_m,
+            max_speed,
+            scan_bins,
+            sectors,
+            k_people,
+            avx,
+            avy,
+        )
+        a = _put(row, 0, agent)
+        a = _put(row, a, goal)
+        a = _put(row, a, waypoint)
+        a = _put(row, a, scan)
+        a = _put(row, a, static)
+        a = _put(row, a, people)
+        v = views[views_off[e] : views_off[e + 1]]
+        if grouping:
+            a = _put(row, a, _group_features(ax, ay, v, range_m, max_group_size, k_groups))
+        if relative:
+            a = _put(row, a, np.array([s[11] / max_speed, s[12] / max_speed]))
+        if moves:
+            discs = np.ascontiguousarray(v[:, :3])
+            _put(
+                row,
+                a,
+                _move_features(
+                    ax, ay, deltas, s[9], s[10], pxy, pv, discs, MOVE_HORIZON_STEPS, grouping
+                ),
+            )
+
+
+_NO_VIEWS = np.zeros((0, 5))
+
+
+def _ragged(parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The ``parts`` (float64 arrays of equal trailing shape) stacked, and each one's row
+    offsets."""
+    off = np.zeros(len(parts) + 1, dtype=np.int64)
+    a = 0
+    for i, p in enumerate(parts):
+        a += len(p)
+        off[i + 1] = a
+    flat = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return np.ascontiguousarray(flat, dtype=np.float64), off
+
+
+def build_observations(
+    inputs: Sequence[ObservationInput], cfg: ObservationConfig, grouping: bool
+) -> dict[str, NDArray[np.float32]]:
+    """The observations of many states at once: each entry is an ``(len(inputs), size)``
+    array whose row ``e`` is the observation of ``inputs[e]``, built by one compiled call over
+    all of them (the vectorised env observes all its envs with it)."""
+    n = len(inputs)
+    states = np.empty((n, 13))
+    scans, statics, pxy, pv, views = [], [], [], [], []
+    for e, inp in enumerate(inputs):
+        for name in ("scan", "static_scan"):
+            if np.size(getattr(inp, name)) == 0:
+                raise ValueError(f"observation input: {name} is empty (a scan needs >= 1 beam)")
+        if cfg.move_features and not (inp.step_m > 0 and inp.dt_s > 0):
+            raise ValueError(
+                "observation input: move_features needs step_m > 0 and dt_s > 0, got "
+                f"{inp.step_m!r} and {inp.dt_s!r}"
+            )
+        s = states[e]
+        s[0:2] = np.asarray(inp.agent_xy, dtype=float).reshape(2)
+        s[2:4] = np.asarray(inp.goal_xy, dtype=float).reshape(2)
+        s[4:6] = np.asarray(inp.waypoint_xy, dtype=float).reshape(2)
+        s[6], s[7] = inp.world_size_m
+        s[8], s[9], s[10] = inp.scan_angle_min, inp.step_m, inp.dt_s
+        s[11:13] = np.asarray(inp.agent_vel, dtype=float).reshape(2)
+        scans.append(np.asarray(inp.scan, dtype=float).reshape(-1))
+        statics.append(np.asarray(inp.static_scan, dtype=float).reshape(-1))
+        pxy.append(np.asarray(inp.people_xy, dtype=float).reshape(-1, 2))
+        pv.append(np.asarray(inp.people_vel, dtype=float).reshape(-1, 2))
+        views.append(
+            np.array(
+                [(*g.centroid, g.radius_m, g.size, g.nearest_member_m) for g in inp.groups],
+                dtype=float,
+            ).reshape(-1, 5)
+            if grouping or cfg.move_features
+            else _NO_VIEWS
+        )
+    layout = observation_layout(cfg, grouping)
+    out = np.empty((n, max(b for _, b in layout.values())), dtype=np.float32)
+    _observe_batch(
+        out,
+        states,
+        *_ragged(scans),
+        *_ragged(statics),
+        *_ragged(pxy),
+        *_ragged(pv),
+        *_ragged(views),
+        KING_DELTAS,
+        float(cfg.range_m),
+        float(cfg.view_range_m),
+        float(cfg.max_speed_mps),
+        float(cfg.waypoint_lookahead_m),
+        int(cfg.max_group_size),
+        cfg.scan_bins,
+        cfg.static_sectors,
+        cfg.k_people,
+        cfg.k_groups,
+        grouping,
+        cfg.relative_velocity,
+        cfg.move_features,
+    )
+    return {k: out[:, a:b] for k, (a, b) in layout.items()}
 
 
 def build_observation(
@@ -334,78 +518,10 @@ def build_observation(
     - motion (``relative_velocity``): the robot's velocity / max speed
     - groups (SANGO): nearest k groups: centroid distance, cos, sin, radius, size, nearest member
       distance (distances / range; absent slots zero)
+    - moves (``move_features``): each king move's predicted personal-zone (and group-zone)
+      intrusion
+
+    One row of :func:`build_observations`, so one state and a batch of states are observed by
+    the same compiled code.
     """
-    w, h = inp.world_size_m
-    ax, ay = (float(v) for v in np.asarray(inp.agent_xy, dtype=float).reshape(2))
-    gx, gy = (float(v) for v in np.asarray(inp.goal_xy, dtype=float).reshape(2))
-    wx, wy = (float(v) for v in np.asarray(inp.waypoint_xy, dtype=float).reshape(2))
-    rng = float(cfg.range_m)
-    agent, goal, waypoint = _goal_features(
-        ax, ay, gx, gy, wx, wy, float(w), float(h), float(cfg.waypoint_lookahead_m)
-    )
-    pxy = np.asarray(inp.people_xy, dtype=float).reshape(-1, 2)
-    pv = np.asarray(inp.people_vel, dtype=float).reshape(-1, 2)
-    av = np.asarray(inp.agent_vel, dtype=float).reshape(2)
-    avx, avy = (float(av[0]), float(av[1])) if cfg.relative_velocity else (0.0, 0.0)
-    for name in ("scan", "static_scan"):
-        if np.size(getattr(inp, name)) == 0:
-            raise ValueError(f"observation input: {name} is empty (a scan needs >= 1 beam)")
-    scan, static, people = _sensor_features(
-        np.ascontiguousarray(inp.scan, dtype=float),
-        np.ascontiguousarray(inp.static_scan, dtype=float),
-        float(inp.scan_angle_min),
-        ax,
-        ay,
-        np.ascontiguousarray(pxy),
-        np.ascontiguousarray(pv),
-        rng,
-        float(cfg.view_range_m),
-        float(cfg.max_speed_mps),
-        cfg.scan_bins,
-        cfg.static_sectors,
-        cfg.k_people,
-        avx,
-        avy,
-    )
-    out = {
-        "agent": _unit(agent),
-        "goal": _unit(goal),
-        "waypoint": _unit(waypoint),
-        "scan": _unit(scan),
-        "static": _unit(static),
-        "people": _unit(people),
-    }
-    if grouping:
-        views = np.array(
-            [(*gv.centroid, gv.radius_m, gv.size, gv.nearest_member_m) for gv in inp.groups],
-            dtype=float,
-        ).reshape(-1, 5)
-        out["groups"] = _unit(
-            _group_features(ax, ay, views, rng, cfg.max_group_size, cfg.k_groups)
-        )
-    if cfg.relative_velocity:
-        out["motion"] = _unit(av / float(cfg.max_speed_mps))
-    if cfg.move_features:
-        if not (inp.step_m > 0 and inp.dt_s > 0):
-            raise ValueError(
-                "observation input: move_features needs step_m > 0 and dt_s > 0, got "
-                f"{inp.step_m!r} and {inp.dt_s!r}"
-            )
-        discs = np.array([(*gv.centroid, gv.radius_m) for gv in inp.groups], dtype=float).reshape(
-            -1, 3
-        )
-        out["moves"] = _unit(
-            _move_features(
-                ax,
-                ay,
-                KING_DELTAS,
-                float(inp.step_m),
-                float(inp.dt_s),
-                np.ascontiguousarray(pxy),
-                np.ascontiguousarray(pv),
-                discs,
-                MOVE_HORIZON_STEPS,
-                grouping,
-            )
-        )
-    return out
+    return {k: v[0] for k, v in build_observations([inp], cfg, grouping).items()}

@@ -212,10 +212,11 @@ def make_vec_env(
     env_processes: int = 1,
     observation: ObservationConfig | None = None,
 ) -> Any:
-    from stable_baselines3.common.monitor import Monitor
-
+    """``n_envs`` SANGO envs in ``env_processes`` processes, each process's envs stepped and
+    observed together (:class:`~sango_policy.vec_env.SangoVecEnv`, which also reports
+    Monitor's episode returns and lengths)."""
     from .env import SangoEnv
-    from .vec_env import sharded_vec_env
+    from .vec_env import SangoVecEnv, sharded_vec_env
 
     def factory(rank: int) -> Any:
         def _make() -> Any:
@@ -228,11 +229,11 @@ def make_vec_env(
                 observation=observation,
             )
             env.reset(seed=seed + rank)
-            return Monitor(env)
+            return env
 
         return _make
 
-    return sharded_vec_env([factory(i) for i in range(n_envs)], env_processes)
+    return sharded_vec_env([factory(i) for i in range(n_envs)], env_processes, SangoVecEnv)
 
 
 def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None = None) -> Any:

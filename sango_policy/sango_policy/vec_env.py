@@ -1,4 +1,11 @@
-"""A vectorised env that steps its envs in the learner's process and helper processes.
+"""Vectorised envs: SANGO envs stepped together, and shards of envs in helper processes.
+
+:class:`SangoVecEnv` steps n SANGO envs in one process as SB3's ``DummyVecEnv`` over
+``Monitor``-wrapped envs would (same observations, rewards, dones and infos), but observes all
+of them with one compiled call (:func:`~sango_policy.observation.build_observations`) and
+without per-env buffer copies.
+
+:class:`ShardedVecEnv` spreads envs over processes.
 
 The envs are split into contiguous shards: the first is stepped in the learner's process,
 each other one by a forked helper that owns a ``DummyVecEnv`` over its shard. Two things
@@ -68,12 +75,14 @@ def _handle(venv: Any, cmd: str, data: Any) -> Any:
     raise ValueError(f"unknown command {cmd!r}")
 
 
-def _helper(remote: Any, parent_remote: Any, fns: list[Callable[[], Any]]) -> None:
+def _helper(
+    remote: Any, parent_remote: Any, fns: list[Callable[[], Any]], shard: Callable[..., Any]
+) -> None:
     # Ctrl-C reaches the whole process group: the learner handles it and closes the helpers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent_remote.close()
     try:
-        venv = DummyVecEnv(fns)
+        venv = shard(fns)
     except Exception:
         remote.send(("error", traceback.format_exc()))
         return
@@ -100,18 +109,140 @@ def _split(n: int, parts: int) -> list[range]:
     return [range(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True)]
 
 
-def sharded_vec_env(env_fns: Sequence[Callable[[], Any]], processes: int) -> Any:
-    """A ``DummyVecEnv`` for one process, a :class:`ShardedVecEnv` for more."""
+def sharded_vec_env(
+    env_fns: Sequence[Callable[[], Any]],
+    processes: int,
+    shard: Callable[[list[Callable[[], Any]]], Any] = DummyVecEnv,
+) -> Any:
+    """``shard(env_fns)`` for one process, a :class:`ShardedVecEnv` of such shards for more.
+    ``shard``: the VecEnv that steps one process's envs (``DummyVecEnv`` for any env,
+    :class:`SangoVecEnv` for SANGO envs)."""
     if processes == 1:
-        return DummyVecEnv(list(env_fns))
-    return ShardedVecEnv(env_fns, processes)
+        return shard(list(env_fns))
+    return ShardedVecEnv(env_fns, processes, shard)
+
+
+class SangoVecEnv(VecEnv):  # type: ignore[misc]
+    """``len(env_fns)`` :class:`~sango_policy.env.SangoEnv` s stepped together in this process.
+
+    Equivalent to ``DummyVecEnv([lambda: Monitor(f()) for f in env_fns])`` step for step
+    (tests/policy compare them): the same episodes, float32 rewards, ``TimeLimit.truncated``,
+    ``terminal_observation`` and auto-reset, and Monitor's ``info["episode"]`` (return, length,
+    seconds) at each episode's end. What differs is the cost: each env advances without
+    observing (:meth:`SangoEnv.advance`), then one compiled call observes every env that needs
+    it. All envs must share one observation config and grouping variant (one space)."""
+
+    def __init__(self, env_fns: Sequence[Callable[[], Any]]) -> None:
+        self.envs = [fn() for fn in env_fns]
+        if not self.envs:
+            raise PolicyError("SangoVecEnv needs at least one env")
+        first = self.envs[0]
+        for e in self.envs:
+            if not hasattr(e, "advance") or not hasattr(e, "begin"):
+                raise PolicyError(f"SangoVecEnv steps SangoEnvs only, got {type(e).__name__}")
+            if (e.world.cfg.observation, e.grouping) != (
+                first.world.cfg.observation,
+                first.grouping,
+            ):
+                raise PolicyError("SangoVecEnv: every env must observe the same way (one space)")
+        super().__init__(len(self.envs), first.observation_space, first.action_space)
+        self.metadata = first.metadata
+        self._obs_cfg = first.world.cfg.observation
+        self._grouping = first.grouping
+        self._returns = [0.0] * self.num_envs
+        self._lengths = [0] * self.num_envs
+        self._t0 = time.time()
+
+    def _observe(self, idx: Sequence[int]) -> dict[str, np.ndarray]:
+        from .observation import build_observations
+
+        return build_observations(
+            [self.envs[i].world.observation_input() for i in idx], self._obs_cfg, self._grouping
+        )
+
+    def reset(self) -> Any:
+        for i, env in enumerate(self.envs):
+            options = self._options[i] or None
+            self.reset_infos[i] = env.begin(seed=self._seeds[i], options=options)
+            self._returns[i], self._lengths[i] = 0.0, 0
+        self._reset_seeds()
+        self._reset_options()
+        return self._observe(range(self.num_envs))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def step_wait(self) -> Any:
+        n = self.num_envs
+        rews = np.zeros(n, dtype=np.float32)
+        dones = np.zeros(n, dtype=bool)
+        infos: list[dict[str, Any]] = []
+        for i, env in enumerate(self.envs):
+            r, terminated, truncated, info = env.advance(self._actions[i])
+            rews[i] = r
+            self._returns[i] += float(r)
+            self._lengths[i] += 1
+            dones[i] = terminated or truncated
+            info["TimeLimit.truncated"] = truncated and not terminated
+            if dones[i]:
+                info["episode"] = {
+                    "r": round(self._returns[i], 6),
+                    "l": self._lengths[i],
+                    "t": round(time.time() - self._t0, 6),
+                }
+            infos.append(info)
+        obs = self._observe(range(n))
+        ended = np.flatnonzero(dones).tolist()
+        if ended:
+            for i in ended:
+                infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
+                self.reset_infos[i] = self.envs[i].begin()
+                self._returns[i], self._lengths[i] = 0.0, 0
+            fresh = self._observe(ended)
+            for k, v in obs.items():
+                v[ended] = fresh[k]
+        return obs, rews, dones, infos
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self.envs[i], attr_name) for i in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        for i in self._get_indices(indices):
+            setattr(self.envs[i], attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any
+    ) -> list[Any]:
+        return [
+            getattr(self.envs[i], method_name)(*method_args, **method_kwargs)
+            for i in self._get_indices(indices)
+        ]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        from stable_baselines3.common import env_util
+
+        return [
+            env_util.is_wrapped(self.envs[i], wrapper_class) for i in self._get_indices(indices)
+        ]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [self.envs[i].render() for i in range(self.num_envs)]
 
 
 class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     """``len(env_fns)`` envs in ``processes`` shards: the first stepped in this process, the
     others by forked helpers (Linux ``fork``; the factories are inherited, not pickled)."""
 
-    def __init__(self, env_fns: Sequence[Callable[[], Any]], processes: int) -> None:
+    def __init__(
+        self,
+        env_fns: Sequence[Callable[[], Any]],
+        processes: int,
+        shard: Callable[[list[Callable[[], Any]]], Any] = DummyVecEnv,
+    ) -> None:
         n = len(env_fns)
         if not 1 <= processes <= n:
             raise PolicyError(f"train.env_processes must be in 1..{n} (the envs), got {processes}")
@@ -125,12 +256,12 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             for sl in self._shards[1:]:
                 remote, child = ctx.Pipe()
                 fns = [env_fns[i] for i in sl]
-                p = ctx.Process(target=_helper, args=(child, remote, fns), daemon=True)
+                p = ctx.Process(target=_helper, args=(child, remote, fns, shard), daemon=True)
                 p.start()
                 child.close()
                 self._remotes.append(remote)
                 self._procs.append(p)
-            self._local = DummyVecEnv([env_fns[i] for i in self._shards[0]])
+            self._local = shard([env_fns[i] for i in self._shards[0]])
             for r in self._remotes:
                 self._reply(r)
         except BaseException:

@@ -169,15 +169,19 @@ class SangoWorld(EpisodeMeter):
         super().__init__(sim_cfg, self.cfg.grouping_cfg, seed)
 
     def reset(self, seed: int | None = None) -> dict[str, NDArray[np.float32]]:  # type: ignore[override]
-        super().reset(seed)
+        self.begin(seed)
         return self.observe()
 
+    def begin(self, seed: int | None = None) -> None:
+        """A new episode, not observed (the vectorised env observes all its envs at once)."""
+        super().reset(seed)
+
+    def observation_input(self) -> ObservationInput:
+        """What :meth:`observe` builds the observation from."""
+        return observation_input(self.sim, self.groups, self.cfg.observation.waypoint_lookahead_m)
+
     def observe(self) -> dict[str, NDArray[np.float32]]:
-        return build_observation(
-            observation_input(self.sim, self.groups, self.cfg.observation.waypoint_lookahead_m),
-            self.cfg.observation,
-            self.cfg.grouping,
-        )
+        return build_observation(self.observation_input(), self.cfg.observation, self.cfg.grouping)
 
     def reward_terms(
         self,

@@ -14,15 +14,20 @@ from sango_sim.scenarios import get_scenario
 from sango_sim.simulator import Simulator
 
 
-def bench_sim(scenario: str, steps: int = 3000, seed: int = 0) -> dict[str, Any]:
-    """Simulator steps per second (people + LiDAR + step info), random king moves."""
+def bench_sim(
+    scenario: str, steps: int = 3000, seed: int = 0, ceiling: bool = False
+) -> dict[str, Any]:
+    """Simulator steps per second (people + LiDAR + step info), random king moves: without the
+    resets between episodes (``steps_per_s``) and with them (``steps_per_s_with_resets``).
+    ``ceiling``: also SB3 PPO's rate on the trivial Dict env in the same run, and both rates
+    as ratios to it (the machine-independent numbers)."""
     cfg = get_scenario(scenario).config
     sim = Simulator(cfg, seed=seed)
     rng = np.random.default_rng(seed)
     actions = rng.integers(9, size=steps)
     for a in actions[:50]:  # warm-up
         sim.step(int(a))
-    elapsed = 0.0
+    elapsed = reset_s = 0.0
     done = 0
     while done < steps:
         t0 = time.perf_counter()
@@ -32,14 +37,31 @@ def bench_sim(scenario: str, steps: int = 3000, seed: int = 0) -> dict[str, Any]
             n += 1
             if info.reached_goal or info.timeout:
                 break
-        elapsed += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        elapsed += t1 - t0
         done += n
-        sim.reset()  # resets are not counted: they rebuild flow fields once per episode
-    return {
+        sim.reset()
+        reset_s += time.perf_counter() - t1
+    out: dict[str, Any] = {
         "scenario": scenario,
         "dynamic": cfg.people.n_dynamic,
         "steps_per_s": round(steps / elapsed, 1),
+        "steps_per_s_with_resets": round(steps / (elapsed + reset_s), 1),
     }
+    if ceiling:
+        from sango_policy.observation import ObservationConfig, observation_space
+        from sango_policy.training import TrainConfig
+
+        space = observation_space(ObservationConfig(), True)
+        learner = _Learner(lambda: _TrivialDictEnv(space), TrainConfig().n_envs, 1)
+        try:
+            c = learner.fps(4096)
+        finally:
+            learner.close()
+        out["ceiling_fps"] = round(c, 1)
+        out["ratio"] = round(steps / elapsed / c, 3)
+        out["ratio_with_resets"] = round(steps / (elapsed + reset_s) / c, 3)
+    return out
 
 
 def bench_sim_scaling(sizes: tuple[int, ...] = (10, 30, 100, 300, 1000)) -> list[dict[str, Any]]:
@@ -92,18 +114,26 @@ class _Learner:
     :meth:`fps` times further learning on it."""
 
     def __init__(
-        self, make_env: Any, n_envs: int, env_processes: int, weights_from: Any = None
+        self,
+        make_env: Any,
+        n_envs: int,
+        env_processes: int,
+        weights_from: Any = None,
+        shard: Any = None,
     ) -> None:
         """``weights_from``: a loaded PPO whose policy weights the learner starts from (so its
-        episodes are a trained agent's, as in training after the warm start)."""
+        episodes are a trained agent's, as in training after the warm start); ``shard``: the
+        VecEnv of one process's envs (default SB3's DummyVecEnv; training's is SangoVecEnv)."""
         import torch
+        from stable_baselines3.common.vec_env import DummyVecEnv
 
         from sango_policy.training import TrainConfig, make_ppo
         from sango_policy.vec_env import sharded_vec_env
 
+        shard = shard or DummyVecEnv
         torch.set_num_threads(1)
         c = TrainConfig()
-        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes)
+        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard)
         try:
             self.model = make_ppo(self.venv, c, seed=0)
             if weights_from is not None:
@@ -123,32 +153,48 @@ class _Learner:
         self.venv.close()
 
 
-def _env_fps(make_env: Any, steps: int, driver: Any = None) -> dict[str, float]:
-    """The env alone in one process, no learner: steps/s counting resets (the bound PPO on top
-    cannot pass), the share of that time spent in resets, and the mean episode length.
-    Actions are uniform random, or ``driver``'s (a loaded PPO, deterministic; its inference
-    time is not counted)."""
-    env = make_env()
-    obs, _ = env.reset(seed=0)
+def _env_fps(make_env: Any, steps: int, n_envs: int, driver: Any = None) -> dict[str, float]:
+    """The envs alone in one process, no learner: ``n_envs`` envs stepped together as training
+    steps one process's envs (:class:`~sango_policy.vec_env.SangoVecEnv`). Env steps/s counting
+    resets (the bound PPO on top cannot pass), the share of that time spent starting episodes,
+    and the mean episode length. Actions are uniform random, or ``driver``'s (a loaded PPO,
+    deterministic; its inference time is not counted)."""
+    from sango_policy.vec_env import SangoVecEnv
+
+    venv = SangoVecEnv([make_env for _ in range(n_envs)])
+    reset_s = 0.0
+
+    def timed(begin: Any) -> Any:
+        def wrapper(*a: Any, **k: Any) -> Any:
+            nonlocal reset_s
+            t0 = time.perf_counter()
+            try:
+                return begin(*a, **k)
+            finally:
+                reset_s += time.perf_counter() - t0
+
+        return wrapper
+
+    for env in venv.envs:
+        env.begin = timed(env.begin)
+    venv.seed(0)
+    obs = venv.reset()
+    reset_s = 0.0
     rng = np.random.default_rng(0)
-    env_s = reset_s = 0.0
-    episodes = 0
-    for _ in range(steps):
-        a = int(driver.predict(obs, deterministic=True)[0]) if driver else int(rng.integers(9))
+    env_s = 0.0
+    episodes = done = 0
+    while done < steps:
+        a = driver.predict(obs, deterministic=True)[0] if driver else rng.integers(9, size=n_envs)
         t0 = time.perf_counter()
-        obs, _, term, trunc, _ = env.step(a)
-        t1 = time.perf_counter()
-        env_s += t1 - t0
-        if term or trunc:
-            obs, _ = env.reset()
-            dt = time.perf_counter() - t1
-            env_s += dt
-            reset_s += dt
-            episodes += 1
+        obs, _, dones, _ = venv.step(a)
+        env_s += time.perf_counter() - t0
+        episodes += int(dones.sum())
+        done += n_envs
+    venv.close()
     return {
-        "env_only_fps": steps / env_s,
+        "env_only_fps": done / env_s,
         "reset_share": reset_s / env_s,
-        "mean_episode_steps": steps / max(1, episodes),
+        "mean_episode_steps": done / max(1, episodes),
     }
 
 
@@ -160,7 +206,8 @@ def bench_train(
     policy: str | None = None,
 ) -> dict[str, Any]:
     """End-to-end PPO env steps/s on the scenario(s) and on the trivial env (the ceiling); also
-    the env alone in one process (``env_only_fps``), with the share of its time in resets.
+    training's envs alone in one process (``env_only_fps``), with the share of their time in
+    resets.
 
     ``scenario`` may be a comma-separated training mix (``env-1,env-2,env-3``). With
     ``policy`` (a model zip) the workload is training's: the envs build the model's
@@ -206,7 +253,11 @@ def bench_train(
         )
 
     space = observation_space(obs_cfg, grouping)
-    train = _Learner(make_env, cfg.n_envs, cfg.env_processes, weights_from=model)
+    from sango_policy.vec_env import SangoVecEnv
+
+    train = _Learner(
+        make_env, cfg.n_envs, cfg.env_processes, weights_from=model, shard=SangoVecEnv
+    )
     try:
         ceiling = _Learner(lambda: _TrivialDictEnv(space), cfg.n_envs, 1)
         try:
@@ -221,7 +272,7 @@ def bench_train(
             ceiling.close()
     finally:
         train.close()
-    env_only = _env_fps(make_env, steps, model)
+    env_only = _env_fps(make_env, steps, cfg.n_envs, model)
 
     def median(key: str) -> float:
         return float(np.median([x[key] for x in per_round]))

@@ -15,6 +15,11 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     s.add_argument("--scenario", default="cog-complex")
     s.add_argument("--steps", type=int, default=3000, help="timed env steps (default %(default)s)")
     s.add_argument("--scaling", action="store_true", help="also 10..1000 people in COG")
+    s.add_argument(
+        "--ceiling",
+        action="store_true",
+        help="also SB3 PPO on a trivial env in the same run, and the rates as ratios to it",
+    )
     s.add_argument("--json", default=None)
     s.set_defaults(run=run_sim)
     g = bsub.add_parser("grouping", help="fast DBSCAN vs scikit-learn")
@@ -73,7 +78,7 @@ def run_sim(args: argparse.Namespace) -> int:
     from sango_tools.benchmarks import bench_sim, bench_sim_scaling
 
     _at_least_one(steps=args.steps)
-    result = bench_sim(args.scenario, args.steps)
+    result = bench_sim(args.scenario, args.steps, ceiling=args.ceiling)
     if args.scaling:
         result["scaling"] = bench_sim_scaling()
     return _emit(result, args.json)

@@ -1,0 +1,155 @@
+"""SangoVecEnv (all envs observed by one compiled call) steps exactly like SB3's DummyVecEnv
+over Monitor-wrapped SangoEnvs, alone and as the shards of a ShardedVecEnv, and PPO learns the
+same weights on it; build_observations' rows are build_observation's."""
+
+import numpy as np
+import pytest
+import torch
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sango_policy.env import SangoEnv
+from sango_policy.errors import PolicyError
+from sango_policy.observation import ObservationConfig, build_observation, build_observations
+from sango_policy.reward import reward_preset
+from sango_policy.training import TrainConfig, make_ppo
+from sango_policy.vec_env import SangoVecEnv, ShardedVecEnv
+from sango_policy.world import SangoWorld, WorldConfig
+from sango_sim.scenarios import get_scenario
+
+OBS = ObservationConfig(move_features=True)
+
+
+def _env(grouping: bool = True) -> SangoEnv:
+    # A training mix whose episodes end often: contact ends them (social), the goal is near.
+    return SangoEnv(
+        scenarios=("cog-simple", "cog-complex"),
+        grouping=grouping,
+        reward=reward_preset("social"),
+        observation=OBS,
+    )
+
+
+def _pair(n: int, grouping: bool = True) -> tuple[DummyVecEnv, SangoVecEnv]:
+    ref = DummyVecEnv([lambda: Monitor(_env(grouping)) for _ in range(n)])
+    return ref, SangoVecEnv([lambda: _env(grouping) for _ in range(n)])
+
+
+def _same_infos(a: list[dict], b: list[dict]) -> None:
+    assert len(a) == len(b)
+    for x, y in zip(a, b, strict=True):
+        assert x.keys() == y.keys()
+        for k in x:
+            if k == "episode":  # Monitor's seconds differ, return and length may not
+                assert (x[k]["r"], x[k]["l"]) == (y[k]["r"], y[k]["l"])
+            elif k == "terminal_observation":
+                assert x[k].keys() == y[k].keys()
+                for key in x[k]:
+                    assert x[k][key].tobytes() == y[k][key].tobytes()
+            else:
+                assert x[k] == y[k], k
+
+
+@pytest.mark.parametrize("grouping", [True, False])
+def test_steps_exactly_like_dummy_over_monitor(grouping: bool) -> None:
+    ref, vec = _pair(3, grouping)
+    try:
+        assert vec.observation_space == ref.observation_space
+        ref.seed(7)
+        vec.seed(7)
+        o_ref, o_vec = ref.reset(), vec.reset()
+        assert ref.reset_infos == vec.reset_infos
+        ended = 0
+        for a in np.random.default_rng(2).integers(0, 9, (250, 3)):
+            assert o_ref.keys() == o_vec.keys()
+            for k in o_ref:
+                assert o_vec[k].dtype == o_ref[k].dtype and o_vec[k].shape == o_ref[k].shape
+                assert o_ref[k].tobytes() == np.ascontiguousarray(o_vec[k]).tobytes(), k
+            o_ref, r_ref, d_ref, i_ref = ref.step(a)
+            o_vec, r_vec, d_vec, i_vec = vec.step(a)
+            assert r_vec.dtype == r_ref.dtype and r_ref.tobytes() == r_vec.tobytes()
+            np.testing.assert_array_equal(d_ref, d_vec)
+            _same_infos(i_ref, i_vec)
+            assert ref.reset_infos == vec.reset_infos
+            ended += int(d_ref.sum())
+        assert ended >= 5  # auto-resets were compared, not only running episodes
+    finally:
+        ref.close()
+        vec.close()
+
+
+def test_as_shards_in_two_processes() -> None:
+    ref = DummyVecEnv([lambda: Monitor(_env()) for _ in range(3)])
+    sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv)
+    try:
+        ref.seed(3)
+        sh.seed(3)
+        o_ref, o_sh = ref.reset(), sh.reset()
+        for a in np.random.default_rng(4).integers(0, 9, (120, 3)):
+            for k in o_ref:
+                np.testing.assert_array_equal(o_ref[k], o_sh[k])
+            o_ref, r_ref, d_ref, i_ref = ref.step(a)
+            o_sh, r_sh, d_sh, i_sh = sh.step(a)
+            np.testing.assert_array_equal(r_ref, r_sh)
+            np.testing.assert_array_equal(d_ref, d_sh)
+            _same_infos(i_ref, i_sh)
+    finally:
+        ref.close()
+        sh.close()
+
+
+def test_ppo_learns_the_same_weights() -> None:
+    torch.set_num_threads(1)
+    cfg = TrainConfig(n_steps=64, batch_size=64, n_epochs=2, net_arch=(16,))
+    ref, vec = _pair(2)
+    try:
+        params = []
+        for venv in (ref, vec):
+            model = make_ppo(venv, cfg, seed=0)
+            model.learn(total_timesteps=256)
+            params.append([p.detach().clone() for p in model.policy.parameters()])
+        for a, b in zip(*params, strict=True):
+            assert torch.equal(a, b)
+    finally:
+        ref.close()
+        vec.close()
+
+
+def test_refuses_mixed_spaces_and_other_envs() -> None:
+    with pytest.raises(PolicyError, match="same way"):
+        SangoVecEnv([lambda: _env(True), lambda: _env(False)])
+    with pytest.raises(PolicyError, match="SangoEnvs only"):
+        SangoVecEnv([lambda: Monitor(_env())])
+
+
+def test_batch_rows_are_single_observations() -> None:
+    rng = np.random.default_rng(0)
+    inputs = []
+    for name in ("env-1", "cog-complex"):
+        w = SangoWorld(get_scenario(name).config, WorldConfig(observation=OBS), seed=3)
+        for _ in range(40):
+            info, _ = w.step(int(rng.integers(9)))
+            if info.reached_goal or info.timeout:
+                w.reset(int(rng.integers(100)))
+            inputs.append(w.observation_input())
+    for grouping in (True, False):
+        batch = build_observations(inputs, OBS, grouping)
+        for e, inp in enumerate(inputs):
+            one = build_observation(inp, OBS, grouping)
+            assert one.keys() == batch.keys()
+            for k in one:
+                assert one[k].tobytes() == batch[k][e].tobytes()
+
+
+@pytest.mark.parametrize("demonstrator", ["waypoint", "predictive"])
+def test_lockstep_demonstrations_are_the_sequential_ones(demonstrator: str) -> None:
+    from sango_policy.pretrain import collect_demos
+
+    kw = dict(observation=OBS, demonstrator=demonstrator)
+    n = 260 if demonstrator == "waypoint" else 90
+    one_obs, one_act = collect_demos(("cog-simple", "cog-complex"), True, n, 4, lockstep=1, **kw)
+    many_obs, many_act = collect_demos(("cog-simple", "cog-complex"), True, n, 4, lockstep=5, **kw)
+    assert len(one_act) == n and one_act.tobytes() == many_act.tobytes()
+    assert one_obs.keys() == many_obs.keys()
+    for k in one_obs:
+        assert one_obs[k].shape[0] == n and one_obs[k].tobytes() == many_obs[k].tobytes()

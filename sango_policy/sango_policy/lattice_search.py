@@ -28,9 +28,12 @@ from .metrics import GROUP_WEIGHT, GROUP_ZONE_M, PERSONAL_M
 _MOVES = [a for a in range(len(KING_MOVES)) if a != STAY] + [STAY]
 
 
-def lattice_of(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def lattice_of(
+    sim: Simulator,
+) -> tuple[NDArray[np.float64], NDArray[np.int64], tuple[int, int]]:
     """Lattice nodes reachable in principle (every point start + step * (i, j) inside the
-    grid) and, per move, the neighbour index of each node (-1 where the move is blocked)."""
+    grid, in row-major order of (i, j)), per move the neighbour index of each node (-1 where
+    the move is blocked), and the lattice's shape (number of i, number of j)."""
     res = sim.grid.resolution_m
     k = sim.config.agent.step_cells
     step = k * res
@@ -54,7 +57,16 @@ def lattice_of(sim: Simulator) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
         inside = (ti >= i0) & (ti <= i1) & (tj >= j0) & (tj <= j1)
         ok &= inside
         nb[m, ok] = flat[ti[ok] - i0, tj[ok] - j0]
-    return nodes, nb
+    return nodes, nb, (w, h)
+
+
+def _sources(nb: NDArray[np.int64]) -> NDArray[np.int64]:
+    """source[m, q]: the node that move m takes to q (-1 if none), for backtracking a plan."""
+    source = np.full_like(nb, -1)
+    for m in range(nb.shape[0]):
+        ok = np.nonzero(nb[m] >= 0)[0]
+        source[m, nb[m, ok]] = ok
+    return source
 
 
 class GroupZones:
@@ -93,28 +105,69 @@ class GroupZones:
 
 @dataclass
 class Lattice:
-    """The robot's move lattice of one episode, the goal nodes and, per node, the static
-    path distance to the goal."""
+    """The robot's move lattice of one episode (a rectangle of ``shape`` nodes in row-major
+    order of their lattice index), the goal nodes and, per node, the static path distance to
+    the goal."""
 
     nodes: NDArray[np.float64]
     nb: NDArray[np.int64]
     source: NDArray[np.int64]
     at_goal: NDArray[np.bool_]
     geodesic_m: NDArray[np.float64]
+    shape: tuple[int, int]
 
     @classmethod
     def of(cls, sim: Simulator) -> Lattice:
-        nodes, nb = lattice_of(sim)
-        source = np.full_like(nb, -1)  # source[m, q]: the node that move m takes to q
-        for m in range(len(_MOVES)):
-            ok = np.nonzero(nb[m] >= 0)[0]
-            source[m, nb[m, ok]] = ok
+        nodes, nb, shape = lattice_of(sim)
         at_goal = np.hypot(*(nodes - sim.goal_xy).T) <= sim.config.agent.goal_tolerance_m
         geo = np.array([sim.geodesic_to_goal(p) for p in nodes])
-        return cls(nodes, nb, source, at_goal, geo)
+        return cls(nodes, nb, _sources(nb), at_goal, geo, shape)
+
+    def window(self, start: int, radius: int) -> tuple[Lattice, int]:
+        """The sub-lattice of the nodes within ``radius`` king moves of ``start`` (Chebyshev
+        distance of the lattice indices) and the index of ``start`` in it.
+
+        :func:`search` from ``start`` over at most ``radius`` steps gives the same plan on it
+        as on the whole lattice, at a fraction of the cost: a king move changes each lattice
+        index by at most one, so every node the search can reach, and every move it can
+        take, lies in the window (the moves out of it, which only its border nodes have and
+        only a search of more steps could take, become blocked); every cost of a step
+        depends on its two nodes alone; and the nodes keep their relative order (a row-major
+        sub-rectangle of a row-major rectangle), so ties, which ``np.argmin`` breaks towards
+        the first node, fall the same way."""
+        w, h = self.shape
+        si, sj = divmod(start, h)
+        rows = np.arange(max(si - radius, 0), min(si + radius, w - 1) + 1)
+        cols = np.arange(max(sj - radius, 0), min(sj + radius, h - 1) + 1)
+        idx = (rows[:, None] * h + cols[None, :]).ravel()
+        local = np.full(self.nodes.shape[0], -1, dtype=np.int64)
+        local[idx] = np.arange(idx.size)
+        sub = self.nb[:, idx]
+        nb = np.where(sub >= 0, local[sub], -1)  # local[-1] reads the last node: mask it
+        lat = Lattice(
+            self.nodes[idx],
+            nb,
+            _sources(nb),
+            self.at_goal[idx],
+            self.geodesic_m[idx],
+            (rows.size, cols.size),
+        )
+        return lat, int(local[start])
 
     def node_of(self, xy: NDArray[np.float64]) -> int:
         return int(np.argmin(np.hypot(*(self.nodes - xy).T)))
+
+
+def _kept(
+    inside: NDArray[np.bool_], inside_prev: NDArray[np.bool_], src: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """Per (move m, node q): how many zones (rows) hold q and held ``src[m, q]`` one step
+    before, the zones a step there does not enter anew. Only a node in some zone can have
+    any, so the (zones, moves, nodes) gather runs on those alone."""
+    kept = np.zeros(src.shape, dtype=np.int64)
+    cols = np.nonzero(inside.any(axis=0))[0]
+    kept[:, cols] = (inside[:, None, cols] & inside_prev[:, src[:, cols]]).sum(axis=0)
+    return kept
 
 
 def search(
@@ -132,11 +185,16 @@ def search(
     counts everyone in reach at the first step as entering, as the metrics do at an
     episode's start). Ends at the first goal node reached, or with ``terminal`` (cost per
     node) after the last step; (inf, ()) when neither is reachable."""
-    nodes, nb = lat.nodes, lat.nb
+    nodes = lat.nodes
     n_nodes = nodes.shape[0]
     value = np.full(n_nodes, np.inf)
     value[start] = 0.0
     parent = np.full((horizon, n_nodes), -1, dtype=np.int8)
+    # All moves at once, by destination: candidate (m, q) comes from source[m, q]; the
+    # min over m and its first argmin are what trying the moves in turn and keeping a
+    # strictly better candidate gives.
+    has_source = lat.source >= 0
+    src = np.where(has_source, lat.source, 0)  # 0: any node, for a candidate priced inf
     inside_prev = None  # before the first step: nobody in reach, unless ``before`` says
     if before is not None:
         d0 = np.hypot(
@@ -153,22 +211,15 @@ def search(
             inside_prev = np.zeros_like(inside)
         depth = np.maximum(0.0, 1.0 - d / PERSONAL_M).sum(axis=0) + step_cost
         count = inside.sum(axis=0)
+        entries = count - _kept(inside, inside_prev, src)
         if zones is not None:
             g_depth, g_in, g_before = zones.step(nodes, pos)
             depth = depth + g_depth
-        new = np.full(n_nodes, np.inf)
-        for m in range(len(_MOVES)):
-            src = np.nonzero((nb[m] >= 0) & np.isfinite(value))[0]
-            dst = nb[m, src]
-            entries = count[dst] - (inside[:, dst] & inside_prev[:, src]).sum(axis=0)
-            if zones is not None:
-                entries = entries + GROUP_WEIGHT * (
-                    g_in[:, dst].sum(axis=0) - (g_in[:, dst] & g_before[:, src]).sum(axis=0)
-                )
-            cand = value[src] + depth[dst] + entries
-            better = cand < new[dst]  # each move maps nodes one to one: no clashes
-            new[dst[better]] = cand[better]
-            parent[t, dst[better]] = m
+            entries = entries + GROUP_WEIGHT * (g_in.sum(axis=0) - _kept(g_in, g_before, src))
+        cand = np.where(has_source, value[src], np.inf) + depth + entries
+        move = np.argmin(cand, axis=0)
+        new = np.take_along_axis(cand, move[None], axis=0)[0]
+        parent[t] = np.where(np.isfinite(new), move, -1)
         reach = np.nonzero(lat.at_goal & np.isfinite(new))[0]
         if len(reach) and new[reach].min() < best:
             k = reach[np.argmin(new[reach])]

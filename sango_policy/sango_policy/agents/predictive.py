@@ -44,13 +44,16 @@ class PredictiveAgent:
     observation = None
 
     def act(self, world: SangoWorld, obs: Observation | None = None) -> int:
+        """The first move of the least-cost plan, searched over the window of the episode's
+        lattice that ``horizon`` moves can reach (:meth:`Lattice.window`: the same plan as
+        over the whole lattice, which is the episode's world, at a fraction of the cost)."""
         sim = world.sim
         if self._lat is None:
             self._lat = Lattice.of(sim)
-            step_m = sim.config.agent.step_cells * sim.grid.resolution_m
-            geo = self._lat.geodesic_m
-            self._terminal = np.where(np.isfinite(geo), self.step_cost * geo / step_m, np.inf)
-        lat = self._lat
+        lat, start = self._lat.window(self._lat.node_of(sim.agent_xy), self.horizon)
+        step_m = sim.config.agent.step_cells * sim.grid.resolution_m
+        geo = lat.geodesic_m
+        terminal = np.where(np.isfinite(geo), self.step_cost * geo / step_m, np.inf)
         view = sim.last_info.in_view if sim.last_info is not None else np.arange(sim.crowd.n)
         pos = sim.crowd.pos[view].copy()
         vel = sim.crowd.vel[view].copy()
@@ -64,12 +67,12 @@ class PredictiveAgent:
 
         _, actions = search(
             lat,
-            lat.node_of(sim.agent_xy),
+            start,
             people_at,
             self.horizon,
             self.step_cost,
             zones,
             before=pos,
-            terminal=self._terminal,
+            terminal=terminal,
         )
         return actions[0] if actions else STAY

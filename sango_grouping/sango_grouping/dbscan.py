@@ -35,7 +35,14 @@ def dbscan(points: ArrayLike, eps: float, min_samples: int) -> tuple[Labels, Cor
     Raises `GroupingError` (a `ValueError`) naming the parameter for eps <= 0, min_samples < 1,
     or `points` that are not a finite (n, d) array. An empty input gives empty outputs.
     """
-    pts = _check_inputs(points, eps, min_samples)
+    return dbscan_checked(_check_inputs(points, eps, min_samples), float(eps), int(min_samples))
+
+
+def dbscan_checked(
+    pts: NDArray[np.float64], eps: float, min_samples: int
+) -> tuple[Labels, CoreMask]:
+    """`dbscan` of inputs already checked: a finite float64 (n, d) array, eps > 0 and
+    min_samples >= 1 (the tracker's per-step call, whose config was validated once)."""
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.int64), np.empty(0, np.bool_)

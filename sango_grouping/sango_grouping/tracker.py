@@ -7,7 +7,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sango_grouping.config import GroupingConfig, GroupingError
-from sango_grouping.dbscan import dbscan, dbscan_sklearn
+from sango_grouping.dbscan import dbscan_checked, dbscan_sklearn
 from sango_grouping.groups import Group, groups_from_labels, with_changes
 
 
@@ -27,7 +27,9 @@ class GroupTracker:
 
     def __init__(self, config: GroupingConfig | None = None) -> None:
         self.config = config if config is not None else GroupingConfig()
-        self._cluster = dbscan if self.config.backend == "fast" else dbscan_sklearn
+        # The positions reaching the clustering are finite float64 rows and the config was
+        # validated, so the fast path skips dbscan's input checks.
+        self._cluster = dbscan_checked if self.config.backend == "fast" else dbscan_sklearn
         self.reset()
 
     def reset(self) -> None:

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from .. import kernels
 from ..config import PeopleConfig
 from ..errors import PlacementError
-from ..planning.flow import FlowField
+from ..planning.flow import FlowField, follow_path
 from ..planning.plan_grid import PlanGrid
 from ..worlds.grid import GridMap
 from .orca import OrcaCrowd
@@ -109,23 +109,38 @@ class Crowd:
         return PlanGrid(grid, cfg.plan_cell_m, cfg.radius_m + 0.02)
 
     def _build_fields(self) -> None:
+        """The destinations and their fields, as rows of ``_next_all``: row 2k the unit-cost
+        field of destination k (kept by the PlanGrid across episodes), row 2k + 1 its
+        noisy-A* field. Every destination's noisy costs are drawn here, whether or not anyone
+        uses them, so the random stream does not depend on which fields are needed; a noisy
+        field's Dijkstra runs only when a noisy-A* person first heads there
+        (:meth:`_need_noisy`)."""
         k = min(N_DESTINATIONS, self.plan.n_main)
         self.destinations = np.array([self.plan.random_free(self.rng) for _ in range(k)])
-        fields: list[FlowField] = []
+        self._dest_cells = [self.plan.cell_of(d) for d in self.destinations]
         shape = self.plan.free.shape
-        for d in self.destinations:
-            cell = self.plan.cell_of(d)
-            fields.append(FlowField(self.plan.free, cell, None))
-            noisy = 1.0 + self.cfg.astar_cost_noise * self.rng.random(shape)
-            fields.append(FlowField(self.plan.free, cell, noisy))
-        self.fields = fields
-        self._next_all = np.stack([f.next_flat for f in fields])
-        self._dest_flat = np.array(
-            [
-                self.plan.cell_of(d)[0] * self.plan.cols + self.plan.cell_of(d)[1]
-                for d in self.destinations
-            ]
-        )
+        # Rows of noisy fields nobody needs yet point every cell to itself, like unreachable
+        # cells; desired_velocities never reads them (see _need_noisy).
+        self._next_all = np.tile(np.arange(shape[0] * shape[1], dtype=np.int64), (2 * k, 1))
+        self._noise: list[NDArray[np.float64]] = []
+        for j, cell in enumerate(self._dest_cells):
+            self._next_all[2 * j] = self.plan.flow_next(cell)
+            self._noise.append(1.0 + self.cfg.astar_cost_noise * self.rng.random(shape))
+        self._noisy_built = np.zeros(k, dtype=bool)
+        self._dest_flat = np.array([r * self.plan.cols + c for r, c in self._dest_cells])
+
+    def _need_noisy(self, k: int) -> None:
+        """Build destination ``k``'s noisy-A* field (row 2k + 1 of ``_next_all``) if not yet.
+
+        desired_velocities reads, for every person not standing, row 2 * dest_k + 1 if the
+        person is noisy A*, else row 2 * dest_k. Models and standing never change and dest_k
+        changes only in _place and _respawn, which call this for each noisy-A* person who
+        walks, so every row the kernel reads is built before it runs."""
+        if self._noisy_built[k]:
+            return
+        field = FlowField(self.plan.free, self._dest_cells[k], self._noise[k])
+        self._next_all[2 * k + 1] = field.next_flat
+        self._noisy_built[k] = True
 
     def _choose_model(self) -> int:
         w = np.array([self.cfg.weight_astar, self.cfg.weight_sfm, self.cfg.weight_orca], float)
@@ -208,6 +223,8 @@ class Crowd:
             self.standing[idx] = standing
             dk = int(rng.integers(len(self.destinations)))
             self.dest_k[idx] = dk
+            if model == ASTAR and not standing:
+                self._need_noisy(dk)
             if size > 1:
                 self.group_of[idx] = len(self.groups)
                 self.groups.append(idx)
@@ -235,6 +252,8 @@ class Crowd:
             idx = self.groups[g] if g >= 0 else np.array([i])
             k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
             self.dest_k[idx] = k + (k >= self.dest_k[i])
+            if self.model[i] == ASTAR:
+                self._need_noisy(int(self.dest_k[i]))
             self._new_offsets(idx)
             self.arrivals += 1
             if g >= 0:
@@ -334,5 +353,13 @@ class Crowd:
     # ----------------------------------------------------------------- queries
     def path_of(self, i: int) -> list[tuple[int, int]]:
         """The recorded planning-grid path person ``i`` is following to its destination."""
-        fid = 2 * int(self.dest_k[i]) + int(self.model[i] == ASTAR)
-        return self.fields[fid].path(self.plan.cell_of(self.pos[i]))
+        k = int(self.dest_k[i])
+        noisy = self.model[i] == ASTAR
+        if noisy:
+            self._need_noisy(k)
+        return follow_path(
+            self._next_all[2 * k + int(noisy)],
+            self.plan.cols,
+            self.plan.cell_of(self.pos[i]),
+            self._dest_cells[k],
+        )

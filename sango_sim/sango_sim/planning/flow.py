@@ -44,13 +44,26 @@ class FlowField:
 
     def path(self, start: tuple[int, int], max_len: int = 100_000) -> list[tuple[int, int]]:
         """The recorded optimal path of cells from ``start`` to the destination."""
-        ncols = self.shape[1]
-        if not self.reachable[start]:
-            return []
-        flat = start[0] * ncols + start[1]
-        goal = self.dest[0] * ncols + self.dest[1]
-        out = [start]
-        while flat != goal and len(out) < max_len:
-            flat = int(self.next_flat[flat])
-            out.append((flat // ncols, flat % ncols))
-        return out
+        return follow_path(self.next_flat, self.shape[1], start, self.dest, max_len)
+
+
+def follow_path(
+    next_flat: NDArray[np.integer],
+    cols: int,
+    start: tuple[int, int],
+    dest: tuple[int, int],
+    max_len: int = 100_000,
+) -> list[tuple[int, int]]:
+    """The cells from ``start`` along a field's next cells (``FlowField.next_flat``) to its
+    destination ``dest``; [] when ``start`` cannot reach it. A field's unreachable cells, and
+    no other cell but the destination, point to themselves (see kernels.flow_field), so the
+    next cells alone tell reachability."""
+    flat = start[0] * cols + start[1]
+    goal = dest[0] * cols + dest[1]
+    if flat != goal and int(next_flat[flat]) == flat:
+        return []
+    out = [start]
+    while flat != goal and len(out) < max_len:
+        flat = int(next_flat[flat])
+        out.append((flat // cols, flat % cols))
+    return out

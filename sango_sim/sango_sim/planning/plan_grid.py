@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 from numpy.typing import NDArray
@@ -10,6 +11,10 @@ from scipy import ndimage
 
 from ..worlds.grid import GridMap
 from .astar import astar
+from .flow import FlowField
+
+FIELD_CACHE_BYTES = 16 * 2**20
+"""Memory bound of the unit-cost fields a PlanGrid keeps (:meth:`PlanGrid.flow_next`)."""
 
 
 class PlanGrid:
@@ -39,6 +44,8 @@ class PlanGrid:
             self.nearest_free_flat: NDArray[np.int64] = idx[0] * self.cols + idx[1]
         else:
             self.nearest_free_flat = np.zeros(self.free.shape, dtype=np.int64)
+        self._fields: OrderedDict[tuple[int, int], NDArray[np.int32]] = OrderedDict()
+        self._field_cap = max(1, FIELD_CACHE_BYTES // (4 * self.rows * self.cols))
 
     def cell_of(self, xy: NDArray[np.float64]) -> tuple[int, int]:
         c = min(max(int(xy[0] / self.cell_m), 0), self.cols - 1)
@@ -67,6 +74,28 @@ class PlanGrid:
     @property
     def n_main(self) -> int:
         return len(self._main_cells)
+
+    def flow_next(self, dest: tuple[int, int]) -> NDArray[np.int32]:
+        """Every cell's optimal next cell towards ``dest`` with unit costs: the
+        ``next_flat`` of ``FlowField(self.free, dest, None)``, read-only.
+
+        That field depends on nothing but ``free`` and ``dest``, and a MOSANG world keeps one
+        PlanGrid for all its episodes (each draws 8 destinations from the main region), so
+        fields are kept for the next episodes, least recently used out first, within
+        FIELD_CACHE_BYTES. One field is 4 bytes per cell (int32: flat indices are small):
+        3 KB on env-1's 24 x 32 grid, 9.4 KB on env-3's 42 x 56, so every destination of
+        those worlds stays."""
+        key = (int(dest[0]), int(dest[1]))
+        nxt = self._fields.get(key)
+        if nxt is None:
+            nxt = FlowField(self.free, key, None).next_flat.astype(np.int32)
+            nxt.flags.writeable = False
+            self._fields[key] = nxt
+            if len(self._fields) > self._field_cap:
+                self._fields.popitem(last=False)
+        else:
+            self._fields.move_to_end(key)
+        return nxt
 
     def plan(
         self,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
@@ -9,6 +11,9 @@ from scipy import ndimage
 from .. import kernels
 from ..config import LidarConfig
 from ..worlds.grid import GridMap
+
+STATIC_CACHE_SCANS = 256
+"""Static scans a Lidar keeps (:meth:`Lidar.grid_ranges`): 2.8 KB each at 360 beams."""
 
 
 class Lidar:
@@ -36,6 +41,7 @@ class Lidar:
         ring = np.pad(grid.occupied, 1, constant_values=True)
         centre = ndimage.distance_transform_edt(~ring)[1:-1, 1:-1] * grid.resolution_m
         self._clear = np.maximum(centre - np.sqrt(2.0) * grid.resolution_m, 0.0)
+        self._static: OrderedDict[tuple[float, float], NDArray[np.float64]] = OrderedDict()
 
     @property
     def angle_increment(self) -> float:
@@ -56,11 +62,25 @@ class Lidar:
         return full, static
 
     def grid_ranges(self, origin: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Ranges against walls, static obstacles and the boundary only."""
+        """Ranges against walls, static obstacles and the boundary only (a new array).
+
+        They depend on nothing but the origin, and a robot on king moves often comes back to
+        a point it was at (it waits, is blocked, turns back), so the last STATIC_CACHE_SCANS
+        origins' ranges are kept; a repeat costs a copy instead of casting every ray."""
         x, y = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))
-        return kernels.grid_ranges(
-            x, y, self.dirs, self.radii, self._occ, self._clear, self._res, self.cfg.range_m
-        )
+        key = (x, y)  # equal keys (0.0 == -0.0) cast equal rays
+        ranges = self._static.get(key)
+        if ranges is None:
+            ranges = kernels.grid_ranges(
+                x, y, self.dirs, self.radii, self._occ, self._clear, self._res, self.cfg.range_m
+            )
+            ranges.flags.writeable = False
+            self._static[key] = ranges
+            if len(self._static) > STATIC_CACHE_SCANS:
+                self._static.popitem(last=False)
+        else:
+            self._static.move_to_end(key)
+        return ranges.copy()
 
     def people_ranges(
         self,

@@ -125,15 +125,18 @@ class _Learner:
         episodes are a trained agent's, as in training after the warm start); ``shard``: the
         VecEnv of one process's envs (default SB3's DummyVecEnv; training's is SangoVecEnv)."""
         import torch
-        from stable_baselines3.common.vec_env import DummyVecEnv
 
         from sango_policy.training import TrainConfig, make_ppo
         from sango_policy.vec_env import sharded_vec_env
 
-        shard = shard or DummyVecEnv
         torch.set_num_threads(1)
         c = TrainConfig()
-        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard)
+        fns = [make_env for _ in range(n_envs)]
+        self.venv = (
+            sharded_vec_env(fns, env_processes, shard)
+            if shard
+            else sharded_vec_env(fns, env_processes)
+        )
         try:
             self.model = make_ppo(self.venv, c, seed=0)
             if weights_from is not None:

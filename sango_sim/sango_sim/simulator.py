@@ -53,6 +53,8 @@ class _StaticWorld:
     mask_nearest: NDArray[np.int64]  # nearest path_mask cell of every cell
     labels: NDArray[np.int32]  # connected regions of path_mask
     plan: PlanGrid  # the people's planning grid
+    centers: NDArray[np.float64]  # centre of every path_mask cell (row-major order)
+    regions: NDArray[np.int32]  # the region label of each of those cells
 
 
 class Simulator:
@@ -92,6 +94,7 @@ class Simulator:
             grid = GridMap(cells, cfg.world.resolution_m)
             mask = path_mask(grid, cfg.agent.clearance_m)
             labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+            rows, cols = np.nonzero(mask)
             self._world = _StaticWorld(
                 grid,
                 Lidar(cfg.lidar, grid),
@@ -99,6 +102,8 @@ class Simulator:
                 nearest_mask_cells(mask),
                 labels,
                 Crowd.plan_grid(grid, cfg.people),
+                grid.center_of(rows, cols),
+                labels[rows, cols],
             )
         w = self._world
         self.grid = w.grid
@@ -130,14 +135,12 @@ class Simulator:
         cfg = self.config.agent
         g = w.grid
         mask = w.path_mask
-        rows, cols = np.nonzero(mask)
-        if len(rows) < 2:
+        centers, lab = w.centers, w.regions
+        if len(centers) < 2:
             raise PlacementError(
                 f"agent.clearance_m: no free cell keeps {cfg.clearance_m:g} m from obstacles"
             )
-        centers = g.center_of(rows, cols)
-        lab = w.labels[rows, cols]
-        cand = np.arange(len(rows))
+        cand = np.arange(len(centers))
         for _ in range(200):
             a = int(self.rng.choice(cand))
             same = cand[(lab[cand] == lab[a])]

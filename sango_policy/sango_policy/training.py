@@ -288,6 +288,7 @@ def train(
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    t_start = time.perf_counter()
     torch.set_num_threads(1)
     cfg = cfg or TrainConfig()
     out.mkdir(parents=True, exist_ok=True)
@@ -352,6 +353,7 @@ def train(
     if start_from is None and cfg.bc_demo_steps > 0:
         from .pretrain import behaviour_clone, collect_demos
 
+        t_demo = time.perf_counter()
         demo_obs, demo_act = collect_demos(
             scenarios,
             grouping,
@@ -362,6 +364,8 @@ def train(
             step_cost=cfg.bc_step_cost,
             observation=obs_cfg,
         )
+        t_clone = time.perf_counter()
+        collect_s = t_clone - t_demo
         acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
         for i in range(cfg.bc_dagger_iters):
             more_obs, more_act = collect_demos(
@@ -378,6 +382,7 @@ def train(
             demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
             demo_act = np.concatenate([demo_act, more_act])
             acc.append(behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed))
+        clone_s = time.perf_counter() - t_clone
         (out / "bc.json").write_text(
             json.dumps(
                 {
@@ -387,6 +392,7 @@ def train(
                     "dagger_iters": cfg.bc_dagger_iters,
                     "accuracy": acc[-1],
                     "accuracy_per_round": acc,
+                    "seconds": {"demonstrations": collect_s, "cloning_and_dagger": clone_s},
                 }
             )
         )
@@ -401,6 +407,7 @@ def train(
         "reward": asdict(reward),
         "sim": sim_overrides or {},
         "observation": asdict(obs_cfg),
+        "seconds_before_ppo": time.perf_counter() - t_start,
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -84,6 +85,12 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
             SangoWorld(scenario_config_with(n, sim_overrides), wcfg, seed=0) for n in names
         ]
         self.world = self.worlds[0]
+        self._k = 0  # the running episode's scenario
+        # Per scenario, its worlds: more are made when episodes are started ahead while
+        # others of that scenario run or wait (prepare_next); they share the first's static
+        # world.
+        self._pool = [[w] for w in self.worlds]
+        self._prepared: deque[tuple[int, SangoWorld]] = deque()
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -102,11 +109,42 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     ) -> dict[str, Any]:
         """:meth:`reset` without the observation (:class:`~sango_policy.vec_env.SangoVecEnv`
         observes all its envs in one call); returns the reset's info."""
+        if seed is not None:
+            self._prepared.clear()  # drawn from the generator the seed replaces
         super().reset(seed=seed)
-        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
-        self.world = self.worlds[k]
-        self.world.begin(int(self.np_random.integers(2**31 - 1)))
+        k, world = self._prepared.popleft() if self._prepared else self._start(spare=False)
+        self._k, self.world = k, world
         return {"scenario": self.scenario_names[k]}
+
+    def _start(self, spare: bool) -> tuple[int, SangoWorld]:
+        """Draw the next episode's scenario and seed from ``np_random`` and start it on a
+        world of that scenario (``spare``: not one that runs or holds an episode)."""
+        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+        pool = self._pool[k]
+        busy = {id(self.world), *(id(w) for _, w in self._prepared)} if spare else set()
+        world = next((w for w in pool if id(w) not in busy), None)
+        if world is None:
+            first = pool[0]
+            world = SangoWorld(first.sim.config, first.cfg, seed=0, static_of=first)
+            pool.append(world)
+        world.begin(int(self.np_random.integers(2**31 - 1)))
+        return k, world
+
+    def prepare_next(self, ahead: int = 1) -> bool:
+        """Start the next episode that seedless resets will start, now, on a spare world, so
+        that the reset then costs nothing: a helper process that steps envs does this while
+        it waits for the learner (:mod:`sango_policy.vec_env`). The episodes are the same:
+        the same draws from ``np_random`` in the same order (nothing else draws from it), and
+        an episode depends only on its scenario and seed. A seeded reset discards them. False
+        when ``ahead`` episodes are prepared already."""
+        if len(self._prepared) >= ahead:
+            return False
+        self._prepared.append(self._start(spare=True))
+        return True
+
+    @property
+    def prepared_episodes(self) -> int:
+        return len(self._prepared)
 
     def step(
         self, action: Any
@@ -122,7 +160,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         info, terms = self.world.step(int(action))
         stats = self.world.stats
         out: dict[str, Any] = {
-            "scenario": self.scenario_names[self.worlds.index(self.world)],
+            "scenario": self.scenario_names[self._k],
             "reward_terms": terms.as_dict(),
             "collision": info.collision,
             "reached_goal": info.reached_goal,

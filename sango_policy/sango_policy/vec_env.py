@@ -38,13 +38,26 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from .errors import PolicyError
 
 SPIN_S = 0.05
+PREPARE_AHEAD = 4
+"""Episodes a helper's env keeps started ahead: a rollout of n_steps = 256 at trained episode
+lengths (~60 steps) ends about four per env, and the learner's update between rollouts is when
+the helper has time to start them."""
+PREPARE_AFTER_S = 0.015
+"""A helper idle for this long starts its envs' next episodes ahead
+(:meth:`SangoVecEnv.prepare_one`, ~7 ms each on MOSANG). During a rollout the learner answers
+within a few milliseconds (its own shard's resets included), so only its update between
+rollouts (~0.1 s) is long enough: starting one in a rollout's gap would delay the next step."""
 
 
-def _recv(remote: Any, spin_s: float = SPIN_S) -> Any:
-    """``remote.recv()``, polling for up to ``spin_s`` before blocking."""
+def _recv(remote: Any, spin_s: float = SPIN_S, idle: Callable[[], bool] | None = None) -> Any:
+    """``remote.recv()``, polling for up to ``spin_s`` before blocking; ``idle``: work to do
+    (one piece per call, False when none is left) once nothing came for PREPARE_AFTER_S."""
     t0 = time.perf_counter()
     while not remote.poll():
-        if time.perf_counter() - t0 > spin_s:
+        waited = time.perf_counter() - t0
+        if idle is not None and waited > PREPARE_AFTER_S and not idle():
+            idle = None
+        elif waited > spin_s:
             remote.poll(None)
             break
     return remote.recv()
@@ -87,9 +100,10 @@ def _helper(
         remote.send(("error", traceback.format_exc()))
         return
     remote.send(("ok", None))
+    prepare = getattr(venv, "prepare_one", None)
     while True:
         try:
-            cmd, data = _recv(remote)
+            cmd, data = _recv(remote, idle=prepare)
         except EOFError:  # the learner is gone
             break
         if cmd == "close":
@@ -202,6 +216,12 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
             for k, v in obs.items():
                 v[ended] = fresh[k]
         return obs, rews, dones, infos
+
+    def prepare_one(self) -> bool:
+        """Start one env's next episode ahead (:meth:`SangoEnv.prepare_next`), the env with
+        the fewest first; False when every env has PREPARE_AHEAD prepared."""
+        env = min(self.envs, key=lambda e: e.prepared_episodes)
+        return bool(env.prepare_next(PREPARE_AHEAD))
 
     def close(self) -> None:
         for env in self.envs:

@@ -89,13 +89,18 @@ class EpisodeMeter:
     numbers follow one definition whatever a grouping node in the graph is set to. No reward
     is computed here (:meth:`_step_reward` is 0; :class:`SangoWorld` prices the step)."""
 
+    sim: Simulator
+
     def __init__(
         self,
         sim_cfg: SimConfig,
         grouping_cfg: GroupingConfig | None = None,
         seed: int | None = None,
+        static_of: EpisodeMeter | None = None,
     ) -> None:
-        self.sim = Simulator(sim_cfg, seed=seed)
+        """``static_of``: a meter of the same config whose simulator's static world this one
+        shares (see :class:`Simulator`)."""
+        self.sim = Simulator(sim_cfg, seed=seed, static_of=static_of.sim if static_of else None)
         self.tracker = GroupTracker(grouping_cfg or GroupingConfig())
         self.stats = EpisodeStats()
         self._start_episode()
@@ -162,11 +167,15 @@ class SangoWorld(EpisodeMeter):
     """An :class:`EpisodeMeter` that also prices each step (reward) and observes it."""
 
     def __init__(
-        self, sim_cfg: SimConfig, cfg: WorldConfig | None = None, seed: int | None = None
+        self,
+        sim_cfg: SimConfig,
+        cfg: WorldConfig | None = None,
+        seed: int | None = None,
+        static_of: SangoWorld | None = None,
     ) -> None:
         self.cfg = cfg or WorldConfig()
         self.last_terms = RewardTerms()
-        super().__init__(sim_cfg, self.cfg.grouping_cfg, seed)
+        super().__init__(sim_cfg, self.cfg.grouping_cfg, seed, static_of)
 
     def reset(self, seed: int | None = None) -> dict[str, NDArray[np.float32]]:  # type: ignore[override]
         self.begin(seed)

@@ -60,13 +60,22 @@ class _StaticWorld:
 class Simulator:
     """A SANGO world. ``reset(seed)`` then ``step(action)`` until ``reached_goal`` or timeout."""
 
-    def __init__(self, config: SimConfig, seed: int | None = None) -> None:
+    def __init__(
+        self, config: SimConfig, seed: int | None = None, static_of: Simulator | None = None
+    ) -> None:
+        """``static_of``: a simulator of the same config whose static world (a blueprint's
+        grid, sensor tables, planning grid and their caches) this one shares instead of
+        building its own; every cache in it holds pure functions of the static cells."""
         self.config = config
         self._seed = seed
         self.rng = np.random.default_rng(seed)
         self._static_cells: NDArray[np.int8] | None = None
         self._world: _StaticWorld | None = None
-        if config.world.kind == "mosang":
+        if static_of is not None:
+            if static_of.config != config:
+                raise ValueError("static_of: a simulator of a different config")
+            self._static_cells, self._world = static_of._static_cells, static_of._world
+        elif config.world.kind == "mosang":
             path = resolve_blueprint(config.world.blueprint)
             grey = load_blueprint(path)
             self._static_cells = blueprint_to_cells(grey, config.world, source=str(path))

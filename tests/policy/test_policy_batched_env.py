@@ -153,3 +153,64 @@ def test_lockstep_demonstrations_are_the_sequential_ones(demonstrator: str) -> N
     assert one_obs.keys() == many_obs.keys()
     for k in one_obs:
         assert one_obs[k].shape[0] == n and one_obs[k].tobytes() == many_obs[k].tobytes()
+
+
+def test_episodes_started_ahead_are_the_ones_a_reset_starts() -> None:
+    """prepare_next (what a helper does while it waits) changes no episode: two envs with the
+    same seed, one always starting its next episode ahead (on a second world of each MOSANG
+    scenario, sharing the first's static world), step identically through many episodes."""
+    make = lambda: SangoEnv(  # noqa: E731
+        scenarios=("env-1", "cog-simple"), reward=reward_preset("social"), observation=OBS
+    )
+    plain, ahead = make(), make()
+    o1, i1 = plain.reset(seed=11)
+    o2, i2 = ahead.reset(seed=11)
+    rng = np.random.default_rng(5)
+    episodes = twins = 0
+    for t in range(700):
+        assert i1 == i2 and all(o1[k].tobytes() == o2[k].tobytes() for k in o1), t
+        while ahead.prepare_next(ahead=3):
+            pass
+        assert ahead.prepared_episodes == 3
+        a = int(rng.integers(9))
+        o1, r1, te1, tr1, i1 = plain.step(a)
+        o2, r2, te2, tr2, i2 = ahead.step(a)
+        assert (r1, te1, tr1) == (r2, te2, tr2)
+        if te1 or tr1:
+            episodes += 1
+            o1, i1 = plain.reset()
+            o2, i2 = ahead.reset()
+            twins = max(twins, len(ahead._pool[0]))
+    assert episodes >= 8 and twins >= 2
+    assert ahead._pool[0][1].sim._world is ahead._pool[0][0].sim._world  # shared static world
+    ahead.prepare_next()
+    ahead.reset(seed=3)  # a seeded reset discards what was prepared from the old generator
+    plain.reset(seed=3)
+    assert ahead.prepared_episodes == 0
+    for k in o1:
+        assert plain.world.observe()[k].tobytes() == ahead.world.observe()[k].tobytes()
+
+
+def test_helpers_start_episodes_ahead_while_idle_and_step_the_same() -> None:
+    import time
+
+    ref = DummyVecEnv([lambda: Monitor(_env()) for _ in range(2)])
+    sh = ShardedVecEnv([_env for _ in range(2)], 2, SangoVecEnv)
+    try:
+        ref.seed(9)
+        sh.seed(9)
+        o_ref, o_sh = ref.reset(), sh.reset()
+        for t, a in enumerate(np.random.default_rng(6).integers(0, 9, (150, 2))):
+            if t % 10 == 0:
+                time.sleep(0.02)  # the learner "updates": the helper prepares its next episode
+                assert sh.get_attr("prepared_episodes", indices=[1])[0] >= 1
+            for k in o_ref:
+                np.testing.assert_array_equal(o_ref[k], o_sh[k])
+            o_ref, r_ref, d_ref, i_ref = ref.step(a)
+            o_sh, r_sh, d_sh, i_sh = sh.step(a)
+            np.testing.assert_array_equal(r_ref, r_sh)
+            np.testing.assert_array_equal(d_ref, d_sh)
+            _same_infos(i_ref, i_sh)
+    finally:
+        ref.close()
+        sh.close()

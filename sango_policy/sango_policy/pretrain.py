@@ -9,6 +9,9 @@ its observation, exactly as at deployment.
 
 from __future__ import annotations
 
+import contextlib
+import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,7 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .agents.baselines import WaypointAgent
-from .observation import ObservationConfig
+from .errors import PolicyError
+from .observation import ObservationConfig, build_observations
 from .world import SangoWorld, WorldConfig
 
 
@@ -34,6 +38,211 @@ class _Episode:
     done: bool = False
 
 
+class _Demonstrator:
+    """Runs demonstration episodes, ``lockstep`` at a time on their own worlds, observed
+    together by one compiled call (``build_observations``)."""
+
+    def __init__(
+        self,
+        cfgs: list[Any],
+        wcfg: WorldConfig,
+        grouping: bool,
+        demonstrator: str,
+        step_cost: float,
+        student: Any,
+        seed: int,
+    ) -> None:
+        self.cfgs, self.wcfg, self.grouping = cfgs, wcfg, grouping
+        self.demonstrator, self.step_cost, self.student, self.seed = (
+            demonstrator,
+            step_cost,
+            student,
+            seed,
+        )
+        self.idle: list[list[SangoWorld]] = [[] for _ in cfgs]  # finished worlds, per scenario
+        self.first: list[SangoWorld | None] = [None] * len(cfgs)  # whose static world all share
+
+    def start(self, k: int, ep_seed: int) -> _Episode | None:
+        """Episode ``ep_seed`` of scenario ``k``; None when the clairvoyant planner finds no
+        way to the goal within the horizon (the episode gives no pairs)."""
+        from .agents.predictive import PredictiveAgent
+        from .analysis.clairvoyant import plan
+
+        script: tuple[int, ...] | None = None
+        if self.demonstrator == "clairvoyant":
+            script = plan(
+                self.cfgs[k], ep_seed, groups=self.grouping, step_cost=self.step_cost
+            ).actions
+            if not script:
+                return None
+        pool = self.idle[k]
+        if pool:
+            world = pool.pop()
+        else:  # the scenario's worlds share one static world and its caches
+            world = SangoWorld(self.cfgs[k], self.wcfg, self.seed, static_of=self.first[k])
+            self.first[k] = self.first[k] or world
+        world.begin(ep_seed)
+        agent: Any = (
+            PredictiveAgent(step_cost=self.step_cost, groups=self.grouping)
+            if self.demonstrator == "predictive"
+            else WaypointAgent()
+        )
+        agent.reset(world.sim)
+        return _Episode(k, world, agent, script)
+
+    def run(
+        self, specs: Iterator[tuple[int, int]], n_steps: float, lockstep: int
+    ) -> list[_Episode | None]:
+        """The episodes of ``specs`` ((scenario, seed) pairs, in order) until their pairs
+        reach ``n_steps`` in that order (or ``specs`` ends), in order; rows past ``n_steps``
+        are cut short, never kept."""
+        episodes: list[_Episode | None] = []  # in draw order
+        running: list[_Episode] = []
+        queued = 0  # rows the drawn episodes hold or are sure to hold (each step adds one)
+        first = kept = 0  # episodes[:first] are finished and hold ``kept`` rows
+        more = True
+        while True:
+            while more and len(running) < lockstep and queued < n_steps:
+                spec = next(specs, None)
+                if spec is None:
+                    more = False
+                    break
+                ep = self.start(*spec)
+                episodes.append(ep)
+                if ep is not None:
+                    running.append(ep)
+                    queued += 1
+            if not running:
+                break
+            obs = build_observations(
+                [e.world.observation_input() for e in running],
+                self.wcfg.observation,
+                self.grouping,
+            )
+            for j, ep in enumerate(running):
+                o = {key: v[j] for key, v in obs.items()}
+                a = ep.agent.act(ep.world, o) if ep.script is None else ep.script[ep.t]
+                ep.obs.append(o)
+                ep.actions.append(a)
+                if self.student is not None:
+                    a = int(self.student.predict(o, deterministic=True)[0])
+                info, _ = ep.world.step(a)
+                ep.t += 1
+                if info.reached_goal or info.timeout:
+                    ep.done = True
+                elif ep.script is not None and ep.t == len(ep.script):
+                    raise AssertionError("clairvoyant plan did not reach the goal")
+                else:
+                    queued += 1
+            # The episode that fills n_steps and every later one stop at once.
+            while first < len(episodes):
+                ep = episodes[first]
+                if ep is not None:
+                    if kept + len(ep.actions) >= n_steps:
+                        for late in episodes[first:]:
+                            if late is not None:
+                                late.done = True
+                    if not ep.done:
+                        break
+                    kept += len(ep.actions)
+                first += 1
+            for ep in running:
+                if ep.done:
+                    self.idle[ep.scenario].append(ep.world)
+            running = [e for e in running if not e.done]
+        return episodes
+
+
+def _worker(remote: Any, parent_remote: Any, demo: _Demonstrator, lockstep: int) -> None:
+    """A demonstration process: runs each chunk of (scenario, seed) pairs it is sent and sends
+    back every episode's (observations, actions)."""
+    import signal
+    import traceback
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and ends us
+    parent_remote.close()
+    while True:
+        try:
+            chunk = remote.recv()
+        except EOFError:
+            break
+        if chunk is None:
+            break
+        try:
+            eps = demo.run(iter(chunk), math.inf, lockstep)
+            remote.send(("ok", [_pairs(ep) for ep in eps]))
+        except Exception:
+            remote.send(("error", traceback.format_exc()))
+
+
+def _pairs(ep: _Episode | None) -> tuple[dict[str, NDArray[np.float32]] | None, list[int]]:
+    if ep is None or not ep.obs:
+        return None, []
+    return {k: np.stack([o[k] for o in ep.obs]) for k in ep.obs[0]}, ep.actions
+
+
+def _in_processes(
+    demo: _Demonstrator,
+    specs: Iterator[tuple[int, int]],
+    n_steps: int,
+    lockstep: int,
+    processes: int,
+) -> list[tuple[dict[str, NDArray[np.float32]] | None, list[int]]]:
+    """The episodes' pairs, in draw order, from ``processes`` forked workers: each is sent
+    ``lockstep`` episodes at a time until the pairs received reach ``n_steps``, then every
+    chunk out is waited for, so that all episodes before the last one drawn are complete."""
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+
+    ctx = mp.get_context("fork")
+    remotes, procs = [], []
+    results: dict[int, tuple[dict[str, NDArray[np.float32]] | None, list[int]]] = {}
+    out: dict[Any, list[int]] = {}  # remote -> episode indices it is running
+    drawn = rows = 0
+    try:
+        for _ in range(processes):
+            remote, child = ctx.Pipe()
+            p = ctx.Process(target=_worker, args=(child, remote, demo, lockstep), daemon=True)
+            p.start()
+            child.close()
+            remotes.append(remote)
+            procs.append(p)
+
+        def send(remote: Any) -> None:
+            nonlocal drawn
+            chunk = [next(specs) for _ in range(lockstep)]
+            out[remote] = list(range(drawn, drawn + len(chunk)))
+            drawn += len(chunk)
+            remote.send(chunk)
+
+        for r in remotes:
+            send(r)
+        while out:
+            ready: list[Any] = wait(list(out))
+            for r in ready:
+                try:
+                    status, payload = r.recv()
+                except EOFError:
+                    raise PolicyError("a demonstration process died") from None
+                if status == "error":
+                    raise PolicyError(f"a demonstration process failed:\n{payload}")
+                for j, pair in zip(out.pop(r), payload, strict=True):
+                    results[j] = pair
+                    rows += len(pair[1])
+                if rows < n_steps:
+                    send(r)
+    finally:
+        for r in remotes:
+            with contextlib.suppress(OSError):
+                r.send(None)
+            r.close()
+        for p in procs:
+            p.join(timeout=5)
+            if p.is_alive():
+                p.kill()
+    return [results[j] for j in range(drawn)]
+
+
 def collect_demos(
     scenarios: tuple[str, ...],
     grouping: bool,
@@ -44,7 +253,8 @@ def collect_demos(
     step_cost: float = 0.25,
     student: Any = None,
     observation: ObservationConfig | None = None,
-    lockstep: int = 8,
+    lockstep: int = 1,
+    processes: int = 1,
 ) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
     """``n_steps`` (observation, demonstrator action) pairs, episodes cycling the scenarios.
 
@@ -61,15 +271,15 @@ def collect_demos(
     for.
 
     Episodes (scenario, seed) are drawn one after another from ``seed``'s generator and their
-    rows are kept in that order up to ``n_steps``; ``lockstep`` of them run side by side on
-    their own worlds, observed together by one compiled call (``build_observations``). Each
-    episode depends only on its scenario and seed, so the pairs are the same for any
-    ``lockstep`` (tests check 1 against 8); at most ``lockstep - 1`` episodes past the last
-    one kept are run for nothing."""
-    from .agents.predictive import PredictiveAgent
-    from .analysis.clairvoyant import plan
+    pairs are kept in that order up to ``n_steps``. ``processes`` forked processes collect
+    them (more than one: each is sent ``lockstep`` episodes at a time), each running
+    ``lockstep`` episodes side by side on worlds that share the scenario's static world,
+    observed together by one compiled call. Each episode depends only on its scenario and
+    seed, so the pairs are the same for any ``lockstep`` and ``processes`` (tests compare
+    them); a few episodes past the last one kept run for nothing. Two processes collect
+    1.8x faster than one here; ``lockstep`` above 1 does not pay (the demonstrator, not the
+    observation, is the cost: docs/PERFORMANCE.md), hence the default of 1."""
     from .env import scenario_config_with
-    from .observation import build_observations
 
     if demonstrator not in ("waypoint", "predictive", "clairvoyant"):
         raise ValueError(
@@ -77,82 +287,25 @@ def collect_demos(
         )
     if student is not None and demonstrator == "clairvoyant":
         raise ValueError("the clairvoyant demonstrator cannot label a student's states")
-    if lockstep < 1:
-        raise ValueError(f"lockstep must be >= 1, got {lockstep}")
+    if lockstep < 1 or processes < 1:
+        raise ValueError(f"lockstep and processes must be >= 1, got {lockstep}, {processes}")
     rng = np.random.default_rng(seed)
     cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
     wcfg = WorldConfig(grouping=grouping, observation=observation or ObservationConfig())
-    idle: list[list[SangoWorld]] = [[] for _ in cfgs]  # finished worlds, per scenario
+    demo = _Demonstrator(cfgs, wcfg, grouping, demonstrator, step_cost, student, seed)
 
-    def start() -> _Episode | None:
-        k = int(rng.integers(len(cfgs)))
-        ep_seed = int(rng.integers(2**31 - 1))
-        script: tuple[int, ...] | None = None
-        if demonstrator == "clairvoyant":
-            script = plan(cfgs[k], ep_seed, groups=grouping, step_cost=step_cost).actions
-            if not script:
-                return None  # the goal cannot be reached within the horizon
-        world = idle[k].pop() if idle[k] else SangoWorld(cfgs[k], wcfg, seed)
-        world.begin(ep_seed)
-        agent: Any = (
-            PredictiveAgent(step_cost=step_cost, groups=grouping)
-            if demonstrator == "predictive"
-            else WaypointAgent()
-        )
-        agent.reset(world.sim)
-        return _Episode(k, world, agent, script)
+    def draws() -> Iterator[tuple[int, int]]:
+        while True:
+            yield int(rng.integers(len(cfgs))), int(rng.integers(2**31 - 1))
 
-    episodes: list[_Episode] = []  # in draw order
-    running: list[_Episode] = []
-    queued = 0  # rows the drawn episodes hold or are sure to hold (every step taken adds one)
-    first = kept = 0  # episodes[:first] are finished and hold ``kept`` rows
-    while True:
-        while len(running) < lockstep and queued < n_steps:
-            ep = start()
-            if ep is not None:
-                episodes.append(ep)
-                running.append(ep)
-                queued += 1
-        if not running:
-            break
-        obs = build_observations(
-            [e.world.observation_input() for e in running], wcfg.observation, grouping
-        )
-        for j, ep in enumerate(running):
-            o = {key: v[j] for key, v in obs.items()}
-            a = ep.agent.act(ep.world, o) if ep.script is None else ep.script[ep.t]
-            ep.obs.append(o)
-            ep.actions.append(a)
-            if student is not None:
-                a = int(student.predict(o, deterministic=True)[0])
-            info, _ = ep.world.step(a)
-            ep.t += 1
-            if info.reached_goal or info.timeout:
-                ep.done = True
-            elif ep.script is not None and ep.t == len(ep.script):
-                raise AssertionError("clairvoyant plan did not reach the goal")
-            else:
-                queued += 1
-        # Rows past n_steps in draw order are never kept: the episode that fills n_steps and
-        # every later one stop at once.
-        while first < len(episodes):
-            ep = episodes[first]
-            if kept + len(ep.actions) >= n_steps:
-                for late in episodes[first:]:
-                    late.done = True
-            if not ep.done:
-                break
-            kept += len(ep.actions)
-            first += 1
-        for ep in running:
-            if ep.done:
-                idle[ep.scenario].append(ep.world)
-        running = [e for e in running if not e.done]
-    obs_rows = [o for ep in episodes for o in ep.obs][:n_steps]
-    actions = [a for ep in episodes for a in ep.actions][:n_steps]
-    keys = obs_rows[0].keys()
-    batch = {k: np.stack([o[k] for o in obs_rows]) for k in keys}
-    return batch, np.asarray(actions, dtype=np.int64)
+    if processes == 1:
+        pairs = [_pairs(ep) for ep in demo.run(draws(), n_steps, lockstep)]
+    else:
+        pairs = _in_processes(demo, draws(), n_steps, lockstep, processes)
+    obs = [o for o, _ in pairs if o is not None]
+    batch = {k: np.concatenate([o[k] for o in obs])[:n_steps] for k in obs[0]}
+    actions = np.concatenate([np.asarray(a, dtype=np.int64) for o, a in pairs if o is not None])
+    return batch, actions[:n_steps]
 
 
 def behaviour_clone(

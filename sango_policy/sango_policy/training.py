@@ -36,8 +36,8 @@ class TrainConfig:
     env_processes: int = param(
         2,
         "processes that step the envs, the learner's included (1 = all in the learner's; "
-        "the envs are split evenly, at most one process per env; the episodes are the same "
-        "for any value)",
+        "the envs are split evenly, at most one process per env), and that collect the warm "
+        "start's demonstrations; the episodes and demonstrations are the same for any value",
         low=1,
     )
     n_steps: int = param(256, "rollout steps per env per update", low=8)
@@ -363,6 +363,7 @@ def train(
             demonstrator=cfg.bc_demonstrator,
             step_cost=cfg.bc_step_cost,
             observation=obs_cfg,
+            processes=cfg.env_processes,
         )
         t_clone = time.perf_counter()
         collect_s = t_clone - t_demo
@@ -378,6 +379,7 @@ def train(
                 step_cost=cfg.bc_step_cost,
                 student=model.policy,
                 observation=obs_cfg,
+                processes=cfg.env_processes,
             )
             demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
             demo_act = np.concatenate([demo_act, more_act])

@@ -147,12 +147,15 @@ def test_lockstep_demonstrations_are_the_sequential_ones(demonstrator: str) -> N
 
     kw = dict(observation=OBS, demonstrator=demonstrator)
     n = 260 if demonstrator == "waypoint" else 90
-    one_obs, one_act = collect_demos(("cog-simple", "cog-complex"), True, n, 4, lockstep=1, **kw)
-    many_obs, many_act = collect_demos(("cog-simple", "cog-complex"), True, n, 4, lockstep=5, **kw)
-    assert len(one_act) == n and one_act.tobytes() == many_act.tobytes()
-    assert one_obs.keys() == many_obs.keys()
-    for k in one_obs:
-        assert one_obs[k].shape[0] == n and one_obs[k].tobytes() == many_obs[k].tobytes()
+    scen = ("cog-simple", "cog-complex")
+    one_obs, one_act = collect_demos(scen, True, n, 4, lockstep=1, **kw)
+    assert len(one_act) == n
+    for lockstep, processes in ((5, 1), (3, 2)):
+        obs, act = collect_demos(scen, True, n, 4, lockstep=lockstep, processes=processes, **kw)
+        assert one_act.tobytes() == act.tobytes()
+        assert one_obs.keys() == obs.keys()
+        for k in one_obs:
+            assert one_obs[k].shape[0] == n and one_obs[k].tobytes() == obs[k].tobytes()
 
 
 def test_episodes_started_ahead_are_the_ones_a_reset_starts() -> None:

@@ -5,10 +5,15 @@
 set -euo pipefail
 B=docs/bench
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
-.venv/bin/sango bench sim --scenario env-2 --json "$B/sim-env-2.json"
+.venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
 .venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"
 .venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 --json "$B/train-mix-shipped.json"
+M=sango_policy/sango_policy/models/mosang-eval-grouping.zip
+.venv/bin/python docs/bench/step_breakdown.py env-1,env-2,env-3 4000 --policy "$M" > "$B/step-breakdown-mix-shipped.txt"
+.venv/bin/python docs/bench/step_breakdown.py cog-complex 5000 > "$B/step-breakdown-cog-complex.txt"
+.venv/bin/python docs/bench/reset_cost.py 2454933 3 > "$B/reset-cost.txt"  # against the commit before the batched core
+bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  # ~10 minutes
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
 .venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash

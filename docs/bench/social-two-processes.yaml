@@ -1,0 +1,4 @@
+bc_demonstrator: predictive
+env_processes: 2
+observation:
+  move_features: true

@@ -13,6 +13,10 @@ M=sango_policy/sango_policy/models/mosang-eval-grouping.zip
 .venv/bin/python docs/bench/step_breakdown.py env-1,env-2,env-3 4000 --policy "$M" > "$B/step-breakdown-mix-shipped.txt"
 .venv/bin/python docs/bench/step_breakdown.py cog-complex 5000 > "$B/step-breakdown-cog-complex.txt"
 .venv/bin/python docs/bench/reset_cost.py 2454933 3 > "$B/reset-cost.txt"  # against the commit before the batched core
+.venv/bin/python docs/bench/cache_hits.py 20000 > "$B/cache-hits.txt"
+.venv/bin/python docs/bench/demo_speed.py predictive 6000 > "$B/demo-speed.txt"
+.venv/bin/python docs/bench/demo_speed.py waypoint 10000 >> "$B/demo-speed.txt"
+.venv/bin/python docs/bench/prepare_ahead.py > "$B/prepare-ahead.txt"
 bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  # ~10 minutes
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"

@@ -11,8 +11,9 @@
 # start together, one per core (social.yaml steps the envs in one process), so that both share
 # the machine alike. Prints one JSON object: per commit the wall time, the seconds before PPO
 # started (the behaviour-cloning warm start and start-up: the first checkpoint of the warm
-# start, bc_model.zip, is written when PPO starts), and whether the two final models have the
-# same weights (the episodes, demonstrations and learning are meant to be identical).
+# start, bc_model.zip, is written when PPO starts), whether the two final models have the
+# same weights and the after one the shipped model's, and whether episodes.csv is the same but
+# for its wall-clock column (episodes, demonstrations and learning are meant to be identical).
 set -euo pipefail
 BEFORE="${1:?before revision}"
 AFTER="${2:?after revision}"
@@ -70,6 +71,18 @@ for name, rev in (("before", before), ("after", after)):
     }
 a, b = (load_ppo(os.path.join(work, n, "run", "model.zip")).policy.state_dict() for n in ("before", "after"))
 out["same_weights"] = all(torch.equal(a[k], b[k]) for k in a)
+shipped = load_ppo("sango_policy/sango_policy/models/mosang-eval-grouping.zip").policy.state_dict()
+out["after_equals_shipped_model"] = all(torch.equal(shipped[k], b[k]) for k in b)
+
+
+def episodes(name):  # episodes.csv without its wall-clock column
+    with open(os.path.join(work, name, "run", "episodes.csv")) as f:
+        return [line.rsplit(",", 1)[0] for line in f]
+
+
+e_before, e_after = episodes("before"), episodes("after")
+out["episodes"] = len(e_after) - 1
+out["same_episodes"] = e_before == e_after
 out["wall_ratio_after_before"] = round(out["after"]["wall_s"] / out["before"]["wall_s"], 3)
 print(json.dumps(out, indent=2))
 EOF

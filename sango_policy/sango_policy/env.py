@@ -90,7 +90,9 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         # others of that scenario run or wait (prepare_next); they share the first's static
         # world.
         self._pool = [[w] for w in self.worlds]
-        self._prepared: deque[tuple[int, SangoWorld]] = deque()
+        # Episodes started ahead, in draw order; a start that failed is kept as its error,
+        # raised by the reset that would have started it.
+        self._prepared: deque[tuple[int, SangoWorld] | Exception] = deque()
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -112,7 +114,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         if seed is not None:
             self._prepared.clear()  # drawn from the generator the seed replaces
         super().reset(seed=seed)
-        k, world = self._prepared.popleft() if self._prepared else self._start(spare=False)
+        started = self._prepared.popleft() if self._prepared else self._start(spare=False)
+        if isinstance(started, Exception):
+            raise started
+        k, world = started
         self._k, self.world = k, world
         return {"scenario": self.scenario_names[k]}
 
@@ -121,7 +126,11 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         world of that scenario (``spare``: not one that runs or holds an episode)."""
         k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
         pool = self._pool[k]
-        busy = {id(self.world), *(id(w) for _, w in self._prepared)} if spare else set()
+        busy = (
+            {id(self.world), *(id(p[1]) for p in self._prepared if not isinstance(p, Exception))}
+            if spare
+            else set()
+        )
         world = next((w for w in pool if id(w) not in busy), None)
         if world is None:
             first = pool[0]
@@ -137,14 +146,26 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         the same draws from ``np_random`` in the same order (nothing else draws from it), and
         an episode depends only on its scenario and seed. A seeded reset discards them. False
         when ``ahead`` episodes are prepared already."""
-        if len(self._prepared) >= ahead:
+        if len(self._prepared) >= ahead or (
+            self._prepared and isinstance(self._prepared[-1], Exception)
+        ):
             return False
-        self._prepared.append(self._start(spare=True))
+        try:
+            self._prepared.append(self._start(spare=True))
+        except Exception as exc:  # e.g. a world where no start/goal pair fits
+            self._prepared.append(exc)
         return True
 
     @property
     def prepared_episodes(self) -> int:
         return len(self._prepared)
+
+    @gym.Env.np_random.setter  # type: ignore[attr-defined, untyped-decorator]
+    def np_random(self, value: np.random.Generator) -> None:
+        """A new generator: episodes drawn ahead from the old one are dropped."""
+        if getattr(self, "_prepared", None):
+            self._prepared.clear()
+        gym.Env.np_random.fset(self, value)  # type: ignore[attr-defined]
 
     def step(
         self, action: Any

@@ -141,14 +141,17 @@ def _move_features(
     nm = deltas.shape[0]
     out = np.zeros(nm * (2 if grouping else 1))
     n = people_xy.shape[0]
+    has_vel = people_vel.shape[0] == n  # else held still, as in the people entry
     for a in range(nm):
         for h in range(1, horizon + 1):
             rx = ax + deltas[a, 0] * step_m * h
             ry = ay + deltas[a, 1] * step_m * h
             pers = 0.0
             for i in range(n):
-                vx = people_vel[i, 0] if math.isfinite(people_vel[i, 0]) else 0.0
-                vy = people_vel[i, 1] if math.isfinite(people_vel[i, 1]) else 0.0
+                vx = vy = 0.0
+                if has_vel:
+                    vx = people_vel[i, 0] if math.isfinite(people_vel[i, 0]) else 0.0
+                    vy = people_vel[i, 1] if math.isfinite(people_vel[i, 1]) else 0.0
                 d = math.hypot(
                     people_xy[i, 0] + vx * dt_s * h - rx, people_xy[i, 1] + vy * dt_s * h - ry
                 )
@@ -283,7 +286,7 @@ def _goal_features(
 
 @njit(cache=True, nogil=True)
 def _group_features(
-    ax: float, ay: float, views: NDArray[np.float64], range_m: float, max_size: int, k: int
+    ax: float, ay: float, views: NDArray[np.float64], range_m: float, max_size: float, k: int
 ) -> NDArray[np.float64]:
     """Nearest ``k`` groups of ``views`` rows (cx, cy, radius, size, nearest member),
     unclipped; ties in distance keep the rows' order."""
@@ -362,7 +365,7 @@ def _observe_batch(
     view_range_m: float,
     max_speed: float,
     lookahead: float,
-    max_group_size: int,
+    max_group_size: float,
     scan_bins: int,
     sectors: int,
     k_people: int,
@@ -490,7 +493,7 @@ def build_observations(
         float(cfg.view_range_m),
         float(cfg.max_speed_mps),
         float(cfg.waypoint_lookahead_m),
-        int(cfg.max_group_size),
+        float(cfg.max_group_size),
         cfg.scan_bins,
         cfg.static_sectors,
         cfg.k_people,

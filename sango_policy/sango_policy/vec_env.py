@@ -163,7 +163,7 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         self.metadata = first.metadata
         self._obs_cfg = first.world.cfg.observation
         self._grouping = first.grouping
-        self._returns = [0.0] * self.num_envs
+        self._rewards: list[list[float]] = [[] for _ in range(self.num_envs)]
         self._lengths = [0] * self.num_envs
         self._t0 = time.time()
 
@@ -178,7 +178,7 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         for i, env in enumerate(self.envs):
             options = self._options[i] or None
             self.reset_infos[i] = env.begin(seed=self._seeds[i], options=options)
-            self._returns[i], self._lengths[i] = 0.0, 0
+            self._rewards[i], self._lengths[i] = [], 0
         self._reset_seeds()
         self._reset_options()
         return self._observe(range(self.num_envs))
@@ -194,13 +194,13 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         for i, env in enumerate(self.envs):
             r, terminated, truncated, info = env.advance(self._actions[i])
             rews[i] = r
-            self._returns[i] += float(r)
+            self._rewards[i].append(float(r))
             self._lengths[i] += 1
             dones[i] = terminated or truncated
             info["TimeLimit.truncated"] = truncated and not terminated
             if dones[i]:
                 info["episode"] = {
-                    "r": round(self._returns[i], 6),
+                    "r": round(sum(self._rewards[i]), 6),  # as Monitor sums them
                     "l": self._lengths[i],
                     "t": round(time.time() - self._t0, 6),
                 }
@@ -211,7 +211,7 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
             for i in ended:
                 infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
                 self.reset_infos[i] = self.envs[i].begin()
-                self._returns[i], self._lengths[i] = 0.0, 0
+                self._rewards[i], self._lengths[i] = [], 0
             fresh = self._observe(ended)
             for k, v in obs.items():
                 v[ended] = fresh[k]

@@ -217,3 +217,49 @@ def test_helpers_start_episodes_ahead_while_idle_and_step_the_same() -> None:
     finally:
         ref.close()
         sh.close()
+
+
+def test_a_state_with_fewer_velocities_is_observed_alone_as_in_a_batch() -> None:
+    """Without a velocity per person (a direct API call), people are held still in 'moves' as
+    in 'people', and a batch neighbour's velocities are never read."""
+    from dataclasses import replace
+
+    w = SangoWorld(get_scenario("cog-complex").config, WorldConfig(observation=OBS), seed=1)
+    inp = w.observation_input()
+    short = replace(
+        inp,
+        people_xy=inp.people_xy[:2] if len(inp.people_xy) >= 2 else np.ones((2, 2)),
+        people_vel=np.zeros((1, 2)),
+    )
+    fast = replace(inp, people_vel=np.ones_like(inp.people_vel))
+    still = replace(short, people_vel=np.zeros((2, 2)))
+    alone = build_observation(short, OBS, True)
+    batch = build_observations([short, fast], OBS, True)
+    for k in alone:
+        assert alone[k].tobytes() == batch[k][0].tobytes(), k
+    assert alone["moves"].tobytes() == build_observation(still, OBS, True)["moves"].tobytes()
+
+
+def test_a_new_generator_drops_episodes_drawn_ahead_and_a_failed_start_is_raised_at_reset() -> (
+    None
+):
+    env = _env()
+    env.reset(seed=2)
+    env.prepare_next(ahead=2)
+    env.prepare_next(ahead=2)
+    assert env.prepared_episodes == 2
+    env.np_random = np.random.default_rng(8)
+    assert env.prepared_episodes == 0
+
+    calls = []
+
+    def failing(spare: bool) -> None:
+        calls.append(spare)
+        raise RuntimeError("no start/goal pair")
+
+    env._start = failing  # type: ignore[method-assign]
+    assert env.prepare_next(ahead=3)  # the error is kept, not raised in the helper
+    assert not env.prepare_next(ahead=3)  # nothing is drawn past a failed start
+    with pytest.raises(RuntimeError, match="no start/goal pair"):
+        env.reset()
+    assert calls == [True]

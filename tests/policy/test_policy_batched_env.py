@@ -204,9 +204,11 @@ def test_helpers_start_episodes_ahead_while_idle_and_step_the_same() -> None:
         sh.seed(9)
         o_ref, o_sh = ref.reset(), sh.reset()
         for t, a in enumerate(np.random.default_rng(6).integers(0, 9, (150, 2))):
-            if t % 10 == 0:
-                time.sleep(0.02)  # the learner "updates": the helper prepares its next episode
-                assert sh.get_attr("prepared_episodes", indices=[1])[0] >= 1
+            if t % 10 == 0:  # the learner "updates": the helper prepares its next episodes
+                deadline = time.monotonic() + 10.0
+                while sh.get_attr("prepared_episodes", indices=[1])[0] < 1:
+                    assert time.monotonic() < deadline, "the idle helper prepared nothing"
+                    time.sleep(0.05)  # idle for longer than PREPARE_AFTER_S
             for k in o_ref:
                 np.testing.assert_array_equal(o_ref[k], o_sh[k])
             o_ref, r_ref, d_ref, i_ref = ref.step(a)

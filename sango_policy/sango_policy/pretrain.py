@@ -34,7 +34,6 @@ class _Episode:
     script: tuple[int, ...] | None
     obs: list[dict[str, NDArray[np.float32]]] = field(default_factory=list)
     actions: list[int] = field(default_factory=list)
-    t: int = 0
     done: bool = False
 
 
@@ -121,16 +120,15 @@ class _Demonstrator:
             )
             for j, ep in enumerate(running):
                 o = {key: v[j] for key, v in obs.items()}
-                a = ep.agent.act(ep.world, o) if ep.script is None else ep.script[ep.t]
+                a = ep.agent.act(ep.world, o) if ep.script is None else ep.script[len(ep.actions)]
                 ep.obs.append(o)
                 ep.actions.append(a)
                 if self.student is not None:
                     a = int(self.student.predict(o, deterministic=True)[0])
                 info, _ = ep.world.step(a)
-                ep.t += 1
                 if info.reached_goal or info.timeout:
                     ep.done = True
-                elif ep.script is not None and ep.t == len(ep.script):
+                elif ep.script is not None and len(ep.actions) == len(ep.script):
                     raise AssertionError("clairvoyant plan did not reach the goal")
                 else:
                     queued += 1

@@ -126,11 +126,12 @@ def _split(n: int, parts: int) -> list[range]:
 def sharded_vec_env(
     env_fns: Sequence[Callable[[], Any]],
     processes: int,
-    shard: Callable[[list[Callable[[], Any]]], Any] = DummyVecEnv,
+    shard: Callable[[list[Callable[[], Any]]], Any] | None = None,
 ) -> Any:
     """``shard(env_fns)`` for one process, a :class:`ShardedVecEnv` of such shards for more.
-    ``shard``: the VecEnv that steps one process's envs (``DummyVecEnv`` for any env,
-    :class:`SangoVecEnv` for SANGO envs)."""
+    ``shard``: the VecEnv that steps one process's envs (default ``DummyVecEnv``, for any
+    env; :class:`SangoVecEnv` for SANGO envs)."""
+    shard = shard or DummyVecEnv
     if processes == 1:
         return shard(list(env_fns))
     return ShardedVecEnv(env_fns, processes, shard)

@@ -50,6 +50,22 @@ def _same_infos(a: list[dict], b: list[dict]) -> None:
                 assert x[k] == y[k], k
 
 
+def _step_alike(ref, other, actions, before=None) -> None:
+    """Step both vec envs with the same actions, asserting equal observations, rewards, dones
+    and infos; ``before(t)`` runs ahead of step ``t``."""
+    o_ref, o_other = ref.reset(), other.reset()
+    for t, a in enumerate(actions):
+        if before is not None:
+            before(t)
+        for k in o_ref:
+            np.testing.assert_array_equal(o_ref[k], o_other[k])
+        o_ref, r_ref, d_ref, i_ref = ref.step(a)
+        o_other, r_other, d_other, i_other = other.step(a)
+        np.testing.assert_array_equal(r_ref, r_other)
+        np.testing.assert_array_equal(d_ref, d_other)
+        _same_infos(i_ref, i_other)
+
+
 @pytest.mark.parametrize("grouping", [True, False])
 def test_steps_exactly_like_dummy_over_monitor(grouping: bool) -> None:
     ref, vec = _pair(3, grouping)
@@ -84,15 +100,7 @@ def test_as_shards_in_two_processes() -> None:
     try:
         ref.seed(3)
         sh.seed(3)
-        o_ref, o_sh = ref.reset(), sh.reset()
-        for a in np.random.default_rng(4).integers(0, 9, (120, 3)):
-            for k in o_ref:
-                np.testing.assert_array_equal(o_ref[k], o_sh[k])
-            o_ref, r_ref, d_ref, i_ref = ref.step(a)
-            o_sh, r_sh, d_sh, i_sh = sh.step(a)
-            np.testing.assert_array_equal(r_ref, r_sh)
-            np.testing.assert_array_equal(d_ref, d_sh)
-            _same_infos(i_ref, i_sh)
+        _step_alike(ref, sh, np.random.default_rng(4).integers(0, 9, (120, 3)))
     finally:
         ref.close()
         sh.close()
@@ -202,20 +210,15 @@ def test_helpers_start_episodes_ahead_while_idle_and_step_the_same() -> None:
     try:
         ref.seed(9)
         sh.seed(9)
-        o_ref, o_sh = ref.reset(), sh.reset()
-        for t, a in enumerate(np.random.default_rng(6).integers(0, 9, (150, 2))):
+
+        def idle(t: int) -> None:
             if t % 10 == 0:  # the learner "updates": the helper prepares its next episodes
                 deadline = time.monotonic() + 10.0
                 while sh.get_attr("prepared_episodes", indices=[1])[0] < 1:
                     assert time.monotonic() < deadline, "the idle helper prepared nothing"
                     time.sleep(0.05)  # idle for longer than PREPARE_AFTER_S
-            for k in o_ref:
-                np.testing.assert_array_equal(o_ref[k], o_sh[k])
-            o_ref, r_ref, d_ref, i_ref = ref.step(a)
-            o_sh, r_sh, d_sh, i_sh = sh.step(a)
-            np.testing.assert_array_equal(r_ref, r_sh)
-            np.testing.assert_array_equal(d_ref, d_sh)
-            _same_infos(i_ref, i_sh)
+
+        _step_alike(ref, sh, np.random.default_rng(6).integers(0, 9, (150, 2)), idle)
     finally:
         ref.close()
         sh.close()

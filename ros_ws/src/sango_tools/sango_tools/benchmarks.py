@@ -131,12 +131,7 @@ class _Learner:
 
         torch.set_num_threads(1)
         c = TrainConfig()
-        fns = [make_env for _ in range(n_envs)]
-        self.venv = (
-            sharded_vec_env(fns, env_processes, shard)
-            if shard
-            else sharded_vec_env(fns, env_processes)
-        )
+        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard)
         try:
             self.model = make_ppo(self.venv, c, seed=0)
             if weights_from is not None:

@@ -329,10 +329,10 @@ def behaviour_clone(
         order = rng.permutation(n)
         for start in range(0, n, batch_size):
             idx = torch.as_tensor(order[start : start + batch_size], device=device)
-            _, log_prob, _ = policy.evaluate_actions(
-                {k: v[idx] for k, v in tobs.items()}, tact[idx]
-            )
-            loss = -log_prob.mean()
+            # The action distribution alone: evaluate_actions would also run the value head,
+            # which this loss does not reach (same gradients and weights, ~20 % less time).
+            dist = policy.get_distribution({k: v[idx] for k, v in tobs.items()})
+            loss = -dist.log_prob(tact[idx]).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -1,0 +1,54 @@
+"""Behaviour cloning fits the action distribution alone: the weights are the ones the full
+evaluate_actions pass (policy and value heads) gives, step for step."""
+
+import numpy as np
+import torch
+
+from sango_policy.pretrain import behaviour_clone
+from sango_policy.training import TrainConfig, make_ppo, make_vec_env
+
+
+def _reference_clone(model, obs, actions, epochs, batch_size=256, seed=0):
+    policy = model.policy
+    rng = np.random.default_rng(seed)
+    tobs = {k: torch.as_tensor(v) for k, v in obs.items()}
+    tact = torch.as_tensor(actions)
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        order = rng.permutation(len(actions))
+        for start in range(0, len(actions), batch_size):
+            idx = torch.as_tensor(order[start : start + batch_size])
+            _, log_prob, _ = policy.evaluate_actions(
+                {k: v[idx] for k, v in tobs.items()}, tact[idx]
+            )
+            loss = -log_prob.mean()
+            policy.optimizer.zero_grad()
+            loss.backward()
+            policy.optimizer.step()
+    policy.set_training_mode(False)
+
+
+def test_clone_weights_equal_the_evaluate_actions_loop():
+    torch.set_num_threads(1)
+    venv = make_vec_env(("cog-simple",), True, 2, 0)
+    try:
+        rng = np.random.default_rng(3)
+        n = 700  # two full batches and a short one
+        obs = {
+            k: rng.uniform(-1, 1, size=(n, *s.shape)).astype(np.float32)
+            for k, s in venv.observation_space.spaces.items()
+        }
+        actions = rng.integers(9, size=n)
+        fresh = make_ppo(venv, TrainConfig(), seed=0).policy.state_dict()
+        fast, ref = make_ppo(venv, TrainConfig(), seed=0), make_ppo(venv, TrainConfig(), seed=0)
+        behaviour_clone(fast, obs, actions, epochs=2, seed=5)
+        _reference_clone(ref, obs, actions, epochs=2, seed=5)
+    finally:
+        venv.close()
+    a, b = fast.policy.state_dict(), ref.policy.state_dict()
+    assert a.keys() == b.keys() == fresh.keys()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    moved = {k for k in a if not torch.equal(a[k], fresh[k])}
+    assert any(k.startswith("action_net") for k in moved)
+    assert not any(k.startswith("value_net") for k in moved)  # the loss does not reach it

@@ -18,25 +18,33 @@ if TYPE_CHECKING:
 
 
 def _safe(sim: Simulator, action: int, margin_m: float) -> bool:
-    """True when the move is not blocked and lands clear of every person's current disc."""
+    """True when the move is not blocked and lands clear of every person's current disc.
+
+    The cells along the move are looked up in scalar arithmetic (``kind_at_point``), with the
+    same operations as ``agent_xy + move * k * res`` on arrays, so the same cells."""
     res = sim.grid.resolution_m
     step = sim.config.agent.step_cells
-    d = KING_MOVES[action]
+    dx, dy = _MOVES[action]
+    ax, ay = float(sim.agent_xy[0]), float(sim.agent_xy[1])
+    kind_at_point = sim.grid.kind_at_point
     for k in range(1, step + 1):
-        if int(sim.grid.kind_at(sim.agent_xy + d * k * res)[0]) != FREE:
+        if kind_at_point(ax + dx * k * res, ay + dy * k * res) != FREE:
             return False
-    p = sim.agent_xy + d * step * res
+    p = sim.agent_xy + KING_MOVES[action] * step * res
     gap = np.hypot(*(sim.crowd.pos - p).T) - sim.config.agent.radius_m - sim.crowd.radius_m
     return bool(len(gap) == 0 or gap.min() > margin_m)
 
 
+_MOVES = [(int(dx), int(dy)) for dx, dy in KING_MOVES]
+_UNIT_MOVES = KING_MOVES[:8] / np.linalg.norm(KING_MOVES[:8].astype(float), axis=1, keepdims=True)
+"""The eight moves' unit vectors (computed once; the same values as per call)."""
+
+
 def _ranked_moves(sim: Simulator, target: np.ndarray) -> list[int]:
     v = target - sim.agent_xy
-    dirs = KING_MOVES[:8].astype(float)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     nv = np.linalg.norm(v)
-    score = dirs @ (v / nv) if nv > 0 else np.zeros(8)
-    return [int(a) for a in np.argsort(-score)]
+    score = _UNIT_MOVES @ (v / nv) if nv > 0 else np.zeros(8)
+    return np.argsort(-score).tolist()  # type: ignore[no-any-return]
 
 
 class RandomAgent:

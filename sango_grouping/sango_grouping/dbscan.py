@@ -142,6 +142,127 @@ def _dense_dbscan(
     return labels, core
 
 
+NEAR_OK = 0
+"""`near_dbscan` status: the rows were clustered."""
+
+NEAR_FALLBACK = 1
+"""`near_dbscan` status: nothing was clustered; the caller takes the numpy route, because
+more than `DENSE_MAX_N` people are near or because an offset or a weighted velocity is so
+large or so small that numpy's arithmetic on it could warn (overflow, underflow)."""
+
+_SAFE_MIN = 2.0**-400
+_SAFE_MAX = 2.0**400
+
+
+def near_dbscan(
+    pos: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    agent_x: float,
+    agent_y: float,
+    vicinity: float,
+    velocity: int,
+    weight: float,
+    eps: float,
+    min_samples: int,
+) -> NDArray[np.int64]:
+    """The tracker's per-step selection and clustering in one compiled call.
+
+    Keeps the rows of `pos` (C-contiguous (n, 2)) that are finite (and whose `vel` row is, for
+    `velocity` 1) and within `vicinity` of the agent, and clusters them as `dbscan_checked`
+    does on the positions (`velocity` 0), on positions and `weight` * `vel` (1), or on
+    positions and zero velocities (2). Returns ``[status, dropped, n, n_clusters, rows (n),
+    labels (n), core (n)]``; with status `NEAR_FALLBACK` only the first two are meaningful.
+    """
+    return _near_dense_dbscan(
+        pos, vel, agent_x, agent_y, vicinity, velocity, weight, eps, min_samples, DENSE_MAX_N
+    )
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _unsafe(v: float) -> bool:
+    """Whether numpy's arithmetic giving or taking `v` might set an FP error flag (overflow,
+    underflow, invalid): `v` is not finite, or is not 0 and outside [2**-400, 2**400], where
+    sums, products and hypots of such values stay normal."""
+    return v != 0.0 and not (_SAFE_MIN <= abs(v) <= _SAFE_MAX)
+
+
+@njit(cache=True, nogil=True)
+def _near_dense_dbscan(
+    pos: NDArray[np.float64],
+    vel: NDArray[np.float64],
+    agent_x: float,
+    agent_y: float,
+    vicinity: float,
+    velocity: int,
+    weight: float,
+    eps: float,
+    min_samples: int,
+    dense_max_n: int,
+) -> NDArray[np.int64]:
+    """`near_dbscan` with the dense limit as an argument. The offsets, their `math.hypot`
+    (the libm function `np.hypot` calls) and the features are those of the numpy route, so
+    the rows and labels are identical."""
+    n = pos.shape[0]
+    rows = np.empty(n, dtype=np.int64)
+    dropped = 0
+    m = 0
+    risky = False
+    for i in range(n):
+        x = pos[i, 0]
+        y = pos[i, 1]
+        if not (np.isfinite(x) and np.isfinite(y)):
+            dropped += 1
+            continue
+        if velocity == 1 and not (np.isfinite(vel[i, 0]) and np.isfinite(vel[i, 1])):
+            dropped += 1
+            continue
+        dx = x - agent_x
+        dy = y - agent_y
+        if _unsafe(dx) or _unsafe(dy):
+            risky = True
+        if math.hypot(dx, dy) <= vicinity:
+            rows[m] = i
+            m += 1
+    if risky or m > dense_max_n:
+        out = np.zeros(4, dtype=np.int64)
+        out[0] = NEAR_FALLBACK
+        out[1] = dropped
+        return out
+    dim = 2 if velocity == 0 else 4
+    features = np.empty((m, dim))
+    for j in range(m):
+        r = rows[j]
+        features[j, 0] = pos[r, 0]
+        features[j, 1] = pos[r, 1]
+        for d in range(2, dim):
+            if velocity == 1:
+                v = vel[r, d - 2]
+                if v != 0.0 and weight != 0.0 and (_unsafe(v) or _unsafe(weight)):
+                    out = np.zeros(4, dtype=np.int64)
+                    out[0] = NEAR_FALLBACK
+                    out[1] = dropped
+                    return out
+                features[j, d] = weight * v
+            else:
+                features[j, d] = weight * 0.0
+    out = np.empty(4 + 3 * m, dtype=np.int64)
+    out[0] = NEAR_OK
+    out[1] = dropped
+    out[2] = m
+    out[3] = 0
+    if m == 0:
+        return out
+    labels, core = _dense_dbscan(features, eps, min_samples)
+    n_clusters = 0
+    for j in range(m):
+        out[4 + j] = rows[j]
+        out[4 + m + j] = labels[j]
+        out[4 + 2 * m + j] = 1 if core[j] else 0
+        n_clusters = max(n_clusters, labels[j] + 1)
+    out[3] = n_clusters
+    return out
+
+
 def _tree_neighbour_pairs(pts: NDArray[np.float64], eps: float) -> _Pairs:
     n = pts.shape[0]
     pairs = cKDTree(pts, balanced_tree=False, compact_nodes=False).query_pairs(

@@ -84,6 +84,34 @@ def with_changes(group: Group, *, id: int | None = None, visible: bool | None = 
     )
 
 
+def stored_group(
+    id: int,
+    members: tuple[int, ...],
+    core: tuple[int, ...],
+    boundary: tuple[int, ...],
+    centroid: tuple[float, float],
+    radius_m: float,
+    hull: NDArray[np.float64],
+    last_seen_s: float,
+    visible: bool,
+) -> Group:
+    """`Group(...)` of fields already as a `Group` stores them (`hull` a read-only (k, 2)
+    float64 array), without the dataclass `__init__` and its checks: the per-step path."""
+    group = object.__new__(Group)
+    group.__dict__.update(
+        id=id,
+        members=members,
+        core=core,
+        boundary=boundary,
+        centroid=centroid,
+        radius_m=radius_m,
+        hull=hull,
+        last_seen_s=last_seen_s,
+        visible=visible,
+    )
+    return group
+
+
 def convex_hull(xy: ArrayLike) -> NDArray[np.float64]:
     """Convex hull of (n, 2) points, counter-clockwise, without collinear vertices.
 
@@ -160,7 +188,7 @@ def groups_from_labels(
     for c, (a, b) in enumerate(zip(starts[:-1].tolist(), starts[1:].tolist())):
         block = row_list[a:b]
         groups.append(
-            Group(
+            stored_group(
                 id=label_list[block[0]],
                 members=tuple(id_list[r] for r in block),
                 core=tuple(id_list[r] for r in block if core_list[r]),

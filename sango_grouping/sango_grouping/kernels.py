@@ -4,6 +4,8 @@ A step has a handful of clusters of a few people each; in numpy the per-cluster 
 call overhead (about 40 us a cluster). `cluster_geometry` does every cluster in one pass with
 the same arithmetic as the Python reference `groups.convex_hull` and the mean/radius of
 `groups_from_labels`, so results are bit-identical (tested against that reference).
+`tracker_clusters` runs it for `GroupTracker` on what `dbscan.near_dbscan` clustered and packs
+the groups, with their centroid distances to the remembered ones, into three arrays.
 """
 
 from __future__ import annotations
@@ -12,6 +14,9 @@ import math
 
 import numpy as np
 from numba import njit
+
+_SAFE_MIN = 2.0**-400
+_SAFE_MAX = 2.0**400
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -93,6 +98,8 @@ def cluster_geometry(
     Returns ``rows`` (the clustered rows by label, then id), ``starts`` (cluster c is
     ``rows[starts[c]:starts[c + 1]]``), ``centroid`` (c, 2), ``radius`` (c,), and the hulls
     ``hull_xy`` with ``hull_starts`` (cluster c's hull is ``hull_xy[hull_starts[c]:...]``).
+    Rounding in the cross products of nearly collinear (or huge) points can leave a hull
+    with more vertices than its cluster has points (as the reference's); they are all kept.
     """
     clustered = np.flatnonzero(labels >= 0)
     by_id = clustered[np.argsort(ids[clustered], kind="mergesort")]
@@ -111,7 +118,9 @@ def cluster_geometry(
     starts[n_c] = m
     centroid = np.empty((n_c, 2))
     radius = np.empty(n_c)
-    hull_xy = np.empty((m, 2))
+    # Rounding in the cross products of nearly collinear (or huge) points can make the two
+    # chains keep up to 2k - 2 vertices of k points, so a hull can have more rows than points.
+    hull_xy = np.empty((2 * m, 2))
     hull_starts = np.empty(n_c + 1, dtype=np.int64)
     h = 0
     for c in range(n_c):
@@ -142,3 +151,77 @@ def cluster_geometry(
         h += nv
     hull_starts[n_c] = h
     return rows, starts, centroid, radius, hull_xy[:h], hull_starts
+
+
+@njit(cache=True, nogil=True)
+def tracker_clusters(
+    pos: np.ndarray, near: np.ndarray, known_xy: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`cluster_geometry` of the people `dbscan.near_dbscan` clustered, packed for the tracker,
+    and the centroid distances to the remembered groups' centroids ``known_xy`` (k, 2).
+
+    ``near`` is `near_dbscan`'s result (status `NEAR_OK`) for the positions ``pos``. Returns
+    ``ints``: ``[unsafe, n_c, starts (n_c + 1), n_core (n_c), hull_starts (n_c + 1), members
+    (m), split (m)]``, where cluster c's members are ``members[starts[c]:starts[c + 1]]`` and
+    ``split`` holds the same block with the core members first (``n_core[c]`` of them), both
+    in member order; ``floats``: ``[centroid (2 n_c), radius (n_c), distance (n_c * k)]``,
+    distances row by row as ``np.hypot`` of the centroid differences gives them; and the
+    hulls. ``unsafe`` is 1 when a centroid difference is so large or small (or not finite)
+    that numpy's arithmetic on it could warn, so the caller computes the distances in numpy.
+    """
+    n = near[2]
+    rows = near[4 : 4 + n].copy()
+    labels = near[4 + n : 4 + 2 * n].copy()
+    core = near[4 + 2 * n : 4 + 3 * n]
+    xy = np.empty((n, 2))
+    for j in range(n):
+        xy[j, 0] = pos[rows[j], 0]
+        xy[j, 1] = pos[rows[j], 1]
+    order, starts, centroid, radius, hull_xy, hull_starts = cluster_geometry(xy, labels, rows)
+    n_c = starts.shape[0] - 1
+    m = order.shape[0]
+    k = known_xy.shape[0]
+    ints = np.empty(4 + 3 * n_c + 2 * m, dtype=np.int64)
+    ints[0] = 0
+    ints[1] = n_c
+    ints[2 : 3 + n_c] = starts
+    ints[3 + 2 * n_c : 4 + 3 * n_c] = hull_starts
+    mo = 4 + 3 * n_c
+    so = mo + m
+    for c in range(n_c):
+        a = starts[c]
+        b = starts[c + 1]
+        n_core = 0
+        for j in range(a, b):
+            ints[mo + j] = rows[order[j]]
+            if core[order[j]]:
+                n_core += 1
+        ints[3 + n_c + c] = n_core
+        front = so + a
+        back = so + a + n_core
+        for j in range(a, b):
+            if core[order[j]]:
+                ints[front] = rows[order[j]]
+                front += 1
+            else:
+                ints[back] = rows[order[j]]
+                back += 1
+    floats = np.empty(3 * n_c + n_c * k)
+    for c in range(n_c):
+        floats[2 * c] = centroid[c, 0]
+        floats[2 * c + 1] = centroid[c, 1]
+        floats[2 * n_c + c] = radius[c]
+        for q in range(k):
+            dx = centroid[c, 0] - known_xy[q, 0]
+            dy = centroid[c, 1] - known_xy[q, 1]
+            if _unsafe(dx) or _unsafe(dy):
+                ints[0] = 1
+            floats[3 * n_c + c * k + q] = math.hypot(dx, dy)
+    return ints, floats, hull_xy
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _unsafe(v: float) -> bool:
+    """Whether numpy's arithmetic giving or taking `v` might set an FP error flag (as
+    `dbscan._unsafe`): `v` is not finite, or is not 0 and outside [2**-400, 2**400]."""
+    return v != 0.0 and not (_SAFE_MIN <= abs(v) <= _SAFE_MAX)

@@ -46,6 +46,16 @@ def warm_up(names: Iterable[str] | None = None, steps: int = STEPS, seed: int = 
             world.step(k % N_ACTIONS)
             world.observe()
         summarise([world.stats])
+    # The tracker calls the fused per-step kernels; DBSCAN and the cluster geometry on their
+    # own serve the predictive planner and the grouping API.
+    import numpy as np
+
+    from sango_grouping.dbscan import dbscan
+    from sango_grouping.groups import groups_from_labels
+
+    pts = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.5]])
+    labels, core = dbscan(pts, 1.5, 3)
+    groups_from_labels(pts, labels, core, np.arange(len(pts)), 0.0)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -22,13 +22,15 @@ docs/results/objective.py and docs/SOCIAL.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from sango_sim.errors import ConfigError
 from sango_sim.params import param, validate_fields
+
+from .metrics import reward_person_sums
 
 
 @dataclass(frozen=True)
@@ -98,10 +100,10 @@ class RewardTerms:
         return float(sum(self.as_dict().values()))
 
     def as_dict(self) -> dict[str, float]:
-        return {f: getattr(self, f) for f in _TERM_NAMES}
-
-
-_TERM_NAMES = tuple(f.name for f in fields(RewardTerms))
+        # A frozen dataclass's __dict__ holds its fields and nothing else, in field order
+        # (__init__ sets them in that order and no other attribute can be set): copying it
+        # is the {field: value} dict, several times faster than getattr per field.
+        return dict(self.__dict__)
 
 
 def compute_reward(
@@ -126,28 +128,44 @@ def compute_reward(
     people are core / boundary members of a current group (ignored without grouping);
     ``group_dist_m``: distance to each visible group's hull (0 inside; the group-zone term).
     """
-    d = np.asarray(people_dist_m, dtype=float)
-    touching = d <= contact_m
-    core = core_mask & touching if grouping else np.zeros_like(touching)
-    n_core = int(core.sum())
-    n_plain = int(touching.sum()) - n_core
-    near = (d > contact_m) & (d < cfg.eta2_m)
-    person_prox = float(np.sum(cfg.person_scale / d[near])) if near.any() else 0.0
-    group_prox = 0.0
+    d = np.ascontiguousarray(people_dist_m, dtype=np.float64)
+    core = boundary = _NO_PEOPLE
     if grouping:
-        gb = boundary_mask & (d > contact_m) & (d < cfg.eta3_m)
-        if gb.any():
-            group_prox = -float(np.sum(np.exp(cfg.group_exp / d[gb])))
+        core, boundary = _per_person(core_mask, d), _per_person(boundary_mask, d)
+    g = _NO_GROUPS
+    if grouping and cfg.group_zone and group_dist_m is not None and len(group_dist_m):
+        g = np.ascontiguousarray(group_dist_m, dtype=np.float64)
+    # One compiled pass over the people (and groups) gives every count and sum below, each
+    # the same bits as its numpy expression (see reward_person_sums):
+    #   touching = d <= contact_m; n_core = (core & touching).sum()
+    #   near = (contact_m < d < eta2_m); person_prox = np.sum(person_scale / d[near])
+    #   personal = np.sum(np.maximum(0, 1 - d / personal_zone_m)), likewise the group zone
+    n_touch, n_core, n_near, near_sum, n_group, depth_sum, group_depth_sum = reward_person_sums(
+        d,
+        g,
+        core,
+        boundary,
+        bool(grouping),
+        float(contact_m),
+        float(cfg.eta2_m),
+        float(cfg.eta3_m),
+        float(cfg.person_scale),
+        float(cfg.personal_zone_m),
+        float(cfg.group_zone_m),
+    )
+    n_plain = n_touch - n_core
+    person_prox = near_sum if n_near else 0.0
+    group_prox = 0.0
+    if n_group:  # boundary members between contact and eta3 (grouping only)
+        gb = boundary & (d > contact_m) & (d < cfg.eta3_m)
+        group_prox = -float(np.sum(np.exp(cfg.group_exp / d[gb])))
     delta = dist_to_goal_m - prev_dist_to_goal_m
     personal = 0.0
     if cfg.personal_zone and len(d):
-        personal = cfg.personal_zone * float(
-            np.sum(np.maximum(0.0, 1.0 - d / cfg.personal_zone_m))
-        )
+        personal = cfg.personal_zone * depth_sum
     group_zone = 0.0
-    if grouping and cfg.group_zone and group_dist_m is not None and len(group_dist_m):
-        g = np.asarray(group_dist_m, dtype=float)
-        group_zone = cfg.group_zone * float(np.sum(np.maximum(0.0, 1.0 - g / cfg.group_zone_m)))
+    if len(g):
+        group_zone = cfg.group_zone * group_depth_sum
     return RewardTerms(
         collision_person=cfg.collision_person * n_plain,
         collision_core=cfg.collision_core * n_core,
@@ -163,6 +181,19 @@ def compute_reward(
         personal_zone=personal,
         group_zone=group_zone,
     )
+
+
+_NO_PEOPLE = np.zeros(0, dtype=np.bool_)
+_NO_GROUPS = np.zeros(0, dtype=np.float64)
+
+
+def _per_person(mask: NDArray[np.bool_], d: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """``mask`` as a contiguous bool vector of ``d``'s length (broadcast as ``mask & d``
+    would be; a mask that does not fit raises as that would)."""
+    m = np.asarray(mask, dtype=np.bool_)
+    if m.shape != d.shape:
+        m = np.broadcast_to(m, d.shape)
+    return np.ascontiguousarray(m)
 
 
 SOCIAL = RewardConfig(

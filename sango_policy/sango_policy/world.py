@@ -20,7 +20,7 @@ from sango_grouping.groups import distance_to_hull
 from sango_sim.config import SimConfig
 from sango_sim.simulator import Simulator, StepInfo
 
-from .metrics import EpisodeStats
+from .metrics import EpisodeStats, person_distances, step_geometry
 from .observation import (
     GroupView,
     ObservationConfig,
@@ -45,15 +45,32 @@ def group_views(
 ) -> list[GroupView]:
     """Observation summaries of the visible groups."""
     vis = [g for g in groups if g.visible]
+    if not vis:
+        return []
+    if people_xy.dtype == np.float64 and people_xy.ndim == 2 and agent_xy.shape == (2,):
+        # One compiled distance computation over every person (a few dozen: cheaper than
+        # gathering the members first), then each group's nearest member: the first
+        # smallest of its members' distances, as min over them in member order picks it.
+        ax, ay = agent_xy.astype(np.float64, copy=False).tolist()
+        d = person_distances(np.ascontiguousarray(people_xy), ax, ay).tolist()
+        return [
+            GroupView(
+                g.centroid,
+                g.radius_m,
+                len(g.members),
+                min(map(d.__getitem__, g.members), default=math.inf),
+            )
+            for g in vis
+        ]
+    # Other dtypes: numpy's promotion rules decide the arithmetic.
     sizes = [len(g.members) for g in vis]
-    # One distance computation over the members of every visible group.
     members = np.fromiter(itertools.chain.from_iterable(g.members for g in vis), np.int64)
     rel = people_xy[members] - agent_xy
-    d = np.hypot(rel[:, 0], rel[:, 1]).tolist()
+    dm = np.hypot(rel[:, 0], rel[:, 1]).tolist()
     out = []
     a = 0
     for g, n in zip(vis, sizes, strict=True):
-        out.append(GroupView(g.centroid, g.radius_m, n, min(d[a : a + n], default=math.inf)))
+        out.append(GroupView(g.centroid, g.radius_m, n, min(dm[a : a + n], default=math.inf)))
         a += n
     return out
 
@@ -80,6 +97,9 @@ def observation_input(
         dt_s=sim.config.dt_s,
         agent_vel=sim.agent_vel,
     )
+
+
+_NO_MASK = np.zeros(0, dtype=bool)
 
 
 class EpisodeMeter:
@@ -131,7 +151,10 @@ class EpisodeMeter:
         xy = self.sim.agent_xy
         return {g.id: distance_to_hull(xy, g.hull) for g in self.groups if g.visible}
 
-    def _step_reward(self, info: StepInfo, group_dist: dict[int, float]) -> float:
+    def _step_reward(
+        self, info: StepInfo, group_dist: dict[int, float], centre_dist: NDArray[np.float64]
+    ) -> float:
+        """The step's reward; ``centre_dist``: the centre distance to every person."""
         return 0.0
 
     def step(self, action: int) -> StepInfo:
@@ -141,18 +164,28 @@ class EpisodeMeter:
         info = s.step(action)
         self._track()
         contact = s.config.agent.radius_m + s.crowd.radius_m
+        # In one compiled call: the centre distance to every person (the reward's and the
+        # metrics'), the move's length, the people in view relative to the robot.
+        centre, moved, rel_pos, rel_vel = step_geometry(
+            info.people_gap_m,
+            float(contact),
+            before,
+            s.agent_xy,
+            s.crowd.pos,
+            s.crowd.vel,
+            info.in_view,
+            s.agent_vel,
+        )
         gd = self.group_distances()
-        reward = self._step_reward(info, gd)
-        moved = float(np.hypot(*(s.agent_xy - before)))
-        view = info.in_view
+        reward = self._step_reward(info, gd, centre)
         self.stats.add(
             reward=reward,
             collision=info.collision,
             moved_m=moved,
-            centre_dist=info.people_gap_m + contact,
+            centre_dist=centre,
             gap=info.people_gap_m,
-            rel_pos=s.crowd.pos[view] - s.agent_xy,
-            rel_vel=s.crowd.vel[view] - s.agent_vel,
+            rel_pos=rel_pos,
+            rel_vel=rel_vel,
             contact_m=contact,
             group_dist=gd,
         )
@@ -198,23 +231,31 @@ class SangoWorld(EpisodeMeter):
         cfg: RewardConfig,
         grouping: bool,
         group_dist: dict[int, float] | None = None,
+        centre_dist: NDArray[np.float64] | None = None,
     ) -> RewardTerms:
         """The reward terms of the step that gave ``info``, under any reward ``cfg`` and either
-        variant (analysis scripts price one path under several objectives with it)."""
+        variant (analysis scripts price one path under several objectives with it);
+        ``centre_dist``: ``info``'s centre distances when the caller has them."""
         s = self.sim
         n = s.crowd.n
-        core = np.zeros(n, dtype=bool)
-        boundary = np.zeros(n, dtype=bool)
-        for g in self.groups:
-            if g.visible:
-                core[list(g.core)] = True
-                boundary[list(g.boundary)] = True
+        core = boundary = _NO_MASK
+        if grouping:  # without grouping compute_reward reads no mask
+            core = np.zeros(n, dtype=bool)
+            boundary = np.zeros(n, dtype=bool)
+            for g in self.groups:
+                if g.visible:
+                    # Item by item: a group has a handful of members, where building an
+                    # index list and a fancy assignment cost more.
+                    for i in g.core:
+                        core[i] = True
+                    for i in g.boundary:
+                        boundary[i] = True
         if group_dist is None:
             group_dist = self.group_distances()
         contact = s.config.agent.radius_m + s.crowd.radius_m
         return compute_reward(
             cfg,
-            people_dist_m=info.people_gap_m + contact,
+            people_dist_m=info.people_gap_m + contact if centre_dist is None else centre_dist,
             contact_m=contact,
             core_mask=core,
             boundary_mask=boundary,
@@ -228,8 +269,12 @@ class SangoWorld(EpisodeMeter):
             group_dist_m=np.fromiter(group_dist.values(), float, len(group_dist)),
         )
 
-    def _step_reward(self, info: StepInfo, group_dist: dict[int, float]) -> float:
-        self.last_terms = self.reward_terms(info, self.cfg.reward, self.cfg.grouping, group_dist)
+    def _step_reward(
+        self, info: StepInfo, group_dist: dict[int, float], centre_dist: NDArray[np.float64]
+    ) -> float:
+        self.last_terms = self.reward_terms(
+            info, self.cfg.reward, self.cfg.grouping, group_dist, centre_dist
+        )
         return self.last_terms.total
 
     def step(self, action: int) -> tuple[StepInfo, RewardTerms]:  # type: ignore[override]

@@ -125,7 +125,7 @@ class _Demonstrator:
                 ep.actions.append(a)
                 if self.student is not None:
                     a = int(self.student.predict(o, deterministic=True)[0])
-                info, _ = ep.world.step(a)
+                info = ep.world.step_unpriced(a)  # the pairs need no reward or metrics
                 if info.reached_goal or info.timeout:
                     ep.done = True
                 elif ep.script is not None and len(ep.actions) == len(ep.script):

@@ -157,6 +157,14 @@ class EpisodeMeter:
         """The step's reward; ``centre_dist``: the centre distance to every person."""
         return 0.0
 
+    def step_unpriced(self, action: int) -> StepInfo:
+        """Apply a king move and track the groups, without pricing or measuring the step
+        (no reward, nothing added to the statistics): a demonstration step, whose pairs need
+        only the state. The episode goes on exactly as under :meth:`step`."""
+        info = self.sim.step(action)
+        self._track()
+        return info
+
     def step(self, action: int) -> StepInfo:
         """Apply a king move, track the groups, and add the step to the statistics."""
         s = self.sim

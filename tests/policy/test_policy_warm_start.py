@@ -1,11 +1,15 @@
-"""Behaviour cloning fits the action distribution alone: the weights are the ones the full
-evaluate_actions pass (policy and value heads) gives, step for step."""
+"""The warm start's shortcuts change nothing: cloning fits the action distribution alone, with
+the weights the full evaluate_actions pass (policy and value heads) gives, and demonstration
+steps skip the reward and metrics, with the episode going on as under a priced step."""
 
 import numpy as np
 import torch
 
+from sango_policy.observation import ObservationConfig
 from sango_policy.pretrain import behaviour_clone
 from sango_policy.training import TrainConfig, make_ppo, make_vec_env
+from sango_policy.world import SangoWorld, WorldConfig
+from sango_sim.scenarios import scenario_config
 
 
 def _reference_clone(model, obs, actions, epochs, batch_size=256, seed=0):
@@ -52,3 +56,26 @@ def test_clone_weights_equal_the_evaluate_actions_loop():
     moved = {k for k in a if not torch.equal(a[k], fresh[k])}
     assert any(k.startswith("action_net") for k in moved)
     assert not any(k.startswith("value_net") for k in moved)  # the loss does not reach it
+
+
+def test_unpriced_steps_go_on_as_priced_ones():
+    cfg = WorldConfig(grouping=True, observation=ObservationConfig(move_features=True))
+    rng = np.random.default_rng(0)
+    for name in ("env-2", "cog-complex"):
+        priced = SangoWorld(scenario_config(name), cfg, seed=4)
+        unpriced = SangoWorld(scenario_config(name), cfg, seed=4)
+        priced.begin(11)
+        unpriced.begin(11)
+        for _ in range(60):
+            a = int(rng.integers(9))
+            want, _ = priced.step(a)
+            got = unpriced.step_unpriced(a)
+            assert vars(got).keys() == vars(want).keys()
+            for k, v in vars(want).items():
+                assert np.asarray(getattr(got, k)).tobytes() == np.asarray(v).tobytes(), k
+            assert unpriced.groups == priced.groups
+            for k, v in priced.observe().items():
+                assert unpriced.observe()[k].tobytes() == v.tobytes(), k
+            if want.reached_goal or want.timeout:
+                break
+        assert unpriced.stats.steps == 0 < priced.stats.steps  # nothing was measured

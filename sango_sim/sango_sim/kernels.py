@@ -4,6 +4,11 @@ On ~50-element arrays the numpy versions of these loops spent their time in call
 not arithmetic; each kernel here is one pass over the people or the beams. Callers in the
 crowd, the grid and the LiDAR keep the semantics documented there; these functions only
 take and return plain arrays.
+
+Handing a new array back from a kernel costs about a microsecond (numba builds its dtype
+anew each time), so the kernels called every substep write into arrays their caller
+allocates (the ``*_into`` ones, and those with an ``out`` argument); ``people_gaps``,
+``arrived`` and ``move_people`` are their allocating forms, plain functions.
 """
 
 from __future__ import annotations
@@ -30,6 +35,26 @@ def obstacle_distance(
         unit[i, 0] = ux
         unit[i, 1] = uy
     return dist, unit
+
+
+@njit(cache=True, nogil=True)
+def nearest_squares(idx_r: np.ndarray, idx_c: np.ndarray, res: float) -> np.ndarray:
+    """(rows * cols, 9, 2): for every cell, the lower-left corners (m) of the nearest
+    obstacle squares (``idx_r`` / ``idx_c``: the distance transform's indices) of it and of
+    its 8 neighbours, rows then columns from -1 to 1, clipped at the grid's edge."""
+    rows, cols = idx_r.shape
+    out = np.empty((rows * cols, 9, 2))
+    for r in range(rows):
+        for c in range(cols):
+            k = 0
+            for dr in range(-1, 2):
+                nr = min(max(r + dr, 0), rows - 1)
+                for dc in range(-1, 2):
+                    nc = min(max(c + dc, 0), cols - 1)
+                    out[r * cols + c, k, 0] = idx_c[nr, nc] * res
+                    out[r * cols + c, k, 1] = idx_r[nr, nc] * res
+                    k += 1
+    return out
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -78,16 +103,18 @@ def desired_velocities(
     walk_followers: np.ndarray,
     slot: np.ndarray,
     h: float,
-) -> np.ndarray:
-    """Preferred velocity of every person: two flow-field cells ahead (or the destination
-    itself on the last cell), then walking-group followers steer to their slot beside and
-    behind their leader while they see it (3 samples on free planning cells, under 4 m),
-    else follow the field 20 % faster to catch up. Standing people get zero."""
+    v_des: np.ndarray,
+) -> None:
+    """Preferred velocity of every person, into ``v_des``: two flow-field cells ahead (or the
+    destination itself on the last cell), then walking-group followers steer to their slot
+    beside and behind their leader while they see it (3 samples on free planning cells,
+    under 4 m), else follow the field 20 % faster to catch up. Standing people get zero."""
     n = pos.shape[0]
     prow, pcol = plan_free.shape
-    v_des = np.zeros((n, 2))
     for i in range(n):
         if standing[i]:
+            v_des[i, 0] = 0.0
+            v_des[i, 1] = 0.0
             continue
         c = min(max(int(pos[i, 0] / cell_m), 0), pcol - 1)
         r = min(max(int(pos[i, 1] / cell_m), 0), prow - 1)
@@ -141,7 +168,6 @@ def desired_velocities(
         else:
             v_des[f, 0] *= 1.2
             v_des[f, 1] *= 1.2
-    return v_des
 
 
 @njit(cache=True, nogil=True)
@@ -248,8 +274,7 @@ def sfm_velocities(
 
 @njit(cache=True, nogil=True)
 def fits(
-    x: float,
-    y: float,
+    pts: np.ndarray,
     placed: np.ndarray,
     count: int,
     wall_clear: float,
@@ -259,27 +284,118 @@ def fits(
     rows: int,
     cols: int,
 ) -> bool:
-    """Whether a person at (x, y) keeps ``wall_clear`` from obstacles (as
-    ``obstacle_distance``) and ``person_clear`` from the first ``count`` rows of ``placed``."""
-    d, _, _ = _point_obstacle(x, y, nearest, res, rows, cols)
-    if d < wall_clear:
-        return False
-    for i in range(count):
-        if math.hypot(placed[i, 0] - x, placed[i, 1] - y) < person_clear:
+    """Whether people at ``pts`` (a group, in order) each keep ``wall_clear`` from obstacles
+    (as ``obstacle_distance``) and ``person_clear`` from the first ``count`` rows of
+    ``placed`` and from the points before them."""
+    for k in range(pts.shape[0]):
+        x = pts[k, 0]
+        y = pts[k, 1]
+        d, _, _ = _point_obstacle(x, y, nearest, res, rows, cols)
+        if d < wall_clear:
             return False
+        for i in range(count):
+            if math.hypot(placed[i, 0] - x, placed[i, 1] - y) < person_clear:
+                return False
+        for i in range(k):
+            if math.hypot(pts[i, 0] - x, pts[i, 1] - y) < person_clear:
+                return False
     return True
 
 
 @njit(cache=True, nogil=True)
+def first_blocked(
+    cells: np.ndarray, res: float, x: float, y: float, dx: int, dy: int, n: int, boundary: int
+) -> int:
+    """Kind of the first non-free cell (kind != 0) under the points (x + dx k res,
+    y + dy k res), k = 1..n, in that order; ``boundary`` for a point outside the grid, 0 when
+    every point is free (the scalar arithmetic of GridMap.kind_at_point, point by point)."""
+    rows, cols = cells.shape
+    for k in range(1, n + 1):
+        px = x + dx * (k * res)
+        py = y + dy * (k * res)
+        if not (px >= 0 and py >= 0 and px < cols * res and py < rows * res):
+            return boundary
+        kind = cells[min(int(py / res), rows - 1), min(int(px / res), cols - 1)]
+        if kind != 0:
+            return kind
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def one_free_region(cells: np.ndarray, r0: int, c0: int, size: int, free: int) -> bool:
+    """Whether the ``size`` x ``size`` square at (r0, c0) is all of kind ``free`` and the other
+    cells of that kind form exactly one 8-connected region (a flood fill from the first one,
+    which must then reach them all)."""
+    rows, cols = cells.shape
+    seen = np.zeros((rows, cols), dtype=np.bool_)
+    for r in range(r0, min(r0 + size, rows)):
+        for c in range(c0, min(c0 + size, cols)):
+            if cells[r, c] != free:
+                return False
+            seen[r, c] = True  # the square counts as taken
+    total = 0
+    first = -1
+    for r in range(rows):
+        for c in range(cols):
+            if cells[r, c] == free and not seen[r, c]:
+                total += 1
+                if first < 0:
+                    first = r * cols + c
+    if total == 0:
+        return False
+    stack = np.empty(total, dtype=np.int64)
+    stack[0] = first
+    seen[first // cols, first % cols] = True
+    top = 1
+    reached = 1
+    while top:
+        top -= 1
+        r, c = divmod(stack[top], cols)
+        for dr in range(-1, 2):
+            for dc in range(-1, 2):
+                rr = r + dr
+                cc = c + dc
+                if (
+                    0 <= rr < rows
+                    and 0 <= cc < cols
+                    and not seen[rr, cc]
+                    and cells[rr, cc] == free
+                ):
+                    seen[rr, cc] = True
+                    stack[top] = rr * cols + cc
+                    top += 1
+                    reached += 1
+    return reached == total
+
+
 def people_gaps(
     pos: np.ndarray, ax: float, ay: float, contact: float, view: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Surface gap of every person to the agent (centre distance - ``contact``), the people
-    in contact (gap <= 0) and those within ``view`` (centre distance), both ascending."""
+    in contact (gap <= 0) and those within ``view`` (centre distance), both ascending (see
+    :func:`people_gaps_into`)."""
     n = pos.shape[0]
     gap = np.empty(n)
     hit = np.empty(n, dtype=np.int64)
     seen = np.empty(n, dtype=np.int64)
+    nh, ns = people_gaps_into(pos, ax, ay, contact, view, gap, hit, seen)
+    return gap, hit[:nh], seen[:ns]
+
+
+@njit(cache=True, nogil=True)
+def people_gaps_into(
+    pos: np.ndarray,
+    ax: float,
+    ay: float,
+    contact: float,
+    view: float,
+    gap: np.ndarray,
+    hit: np.ndarray,
+    seen: np.ndarray,
+) -> tuple[int, int]:
+    """:func:`people_gaps` into arrays of one entry per person: returns how many of ``hit``
+    and of ``seen`` it filled."""
+    n = pos.shape[0]
     nh = 0
     ns = 0
     for i in range(n):
@@ -291,15 +407,28 @@ def people_gaps(
         if centre <= view:
             seen[ns] = i
             ns += 1
-    return gap, hit[:nh], seen[:ns]
+    return nh, ns
 
 
-@njit(cache=True, nogil=True)
 def arrived(
     pos: np.ndarray, destinations: np.ndarray, dest_k: np.ndarray, moving: np.ndarray, r: float
 ) -> np.ndarray:
-    """The people of ``moving`` (in its order) strictly within ``r`` of their destination."""
+    """The people of ``moving`` (in its order) strictly within ``r`` of their destination
+    (see :func:`arrived_into`)."""
     out = np.empty(moving.shape[0], dtype=np.int64)
+    return out[: arrived_into(pos, destinations, dest_k, moving, r, out)]
+
+
+@njit(cache=True, nogil=True)
+def arrived_into(
+    pos: np.ndarray,
+    destinations: np.ndarray,
+    dest_k: np.ndarray,
+    moving: np.ndarray,
+    r: float,
+    out: np.ndarray,
+) -> int:
+    """:func:`arrived` into ``out`` (room for all of ``moving``): returns how many."""
     k = 0
     r2 = r * r
     for i in moving:
@@ -308,10 +437,9 @@ def arrived(
         if dx * dx + dy * dy < r2:
             out[k] = i
             k += 1
-    return out[:k]
+    return k
 
 
-@njit(cache=True, nogil=True)
 def move_people(
     pos: np.ndarray,
     vel: np.ndarray,
@@ -324,17 +452,48 @@ def move_people(
     wall_dist: np.ndarray,
     wall_unit: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`move_people_into` with nobody standing, into new arrays: returns (new
+    positions, velocities)."""
+    new = np.empty_like(pos, dtype=np.float64)
+    out_v = np.empty_like(pos, dtype=np.float64)
+    standing = np.zeros(pos.shape[0], dtype=np.bool_)
+    move_people_into(
+        pos, vel, standing, h, radius, nearest, res, rows, cols, wall_dist, wall_unit, new, out_v
+    )
+    return new, out_v
+
+
+@njit(cache=True, nogil=True)
+def move_people_into(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    standing: np.ndarray,
+    h: float,
+    radius: float,
+    nearest: np.ndarray,
+    res: float,
+    rows: int,
+    cols: int,
+    wall_dist: np.ndarray,
+    wall_unit: np.ndarray,
+    new: np.ndarray,
+    out_v: np.ndarray,
+) -> None:
     """Integrate with wall sliding: the full move, else its x-only part, else its y-only
-    part, the first that keeps ``radius`` clear of obstacles; else stay. Updates
-    ``wall_dist``/``wall_unit`` to the new positions; returns (new positions, velocities)."""
+    part, the first that keeps ``radius`` clear of obstacles; else stay. Standing people move
+    with velocity zero. Updates ``wall_dist``/``wall_unit`` to the new positions; writes the
+    new positions into ``new`` and the velocities they imply into ``out_v`` (the caller
+    allocates them: arrays a kernel returns cost a microsecond each to hand back)."""
     n = pos.shape[0]
-    new = pos.copy()
-    out_v = np.zeros((n, 2))
     for i in range(n):
         x0 = pos[i, 0]
         y0 = pos[i, 1]
-        x1 = x0 + vel[i, 0] * h
-        y1 = y0 + vel[i, 1] * h
+        vx = 0.0 if standing[i] else vel[i, 0]
+        vy = 0.0 if standing[i] else vel[i, 1]
+        x1 = x0 + vx * h
+        y1 = y0 + vy * h
+        new[i, 0] = x0
+        new[i, 1] = y0
         for cand in range(3):
             cx = x1 if cand != 2 else x0
             cy = y1 if cand != 1 else y0
@@ -350,7 +509,6 @@ def move_people(
                 break
         out_v[i, 0] = (new[i, 0] - x0) / h
         out_v[i, 1] = (new[i, 1] - y0) / h
-    return new, out_v
 
 
 @njit(cache=True, nogil=True)
@@ -367,29 +525,39 @@ def grid_ranges(
     """Each ray sampled at ``radii`` (evenly spaced): range to the first sample in an occupied
     cell (or outside the grid), minus half a sample step; ``range_m`` if none.
 
-    ``clear[r, c]`` is a lower bound (m) on the distance from any point of cell (r, c) to any
-    occupied cell; samples closer than that to the current one are free and skipped, so open
-    space costs a few lookups per ray, with the same result as testing every sample.
+    ``clear[r, c]`` (>= 1) is how many samples ahead of any point of free cell (r, c) the
+    next one that may be occupied lies: the samples before it are closer than every occupied
+    cell and are skipped, so open space costs a few lookups per ray, with the same result as
+    testing every sample (see Lidar). The rays advance together, one lookup each per pass:
+    a ray's lookups depend on each other (the next sample comes from this one's cell), those
+    of different rays do not, so the processor overlaps them instead of waiting on each.
     """
     rows, cols = occupied.shape
     nb = dirs.shape[0]
     ns = radii.shape[0]
     step = radii[1] - radii[0] if ns > 1 else radii[0]
     out = np.full(nb, range_m)
-    for b in range(nb):
-        dx = dirs[b, 0]
-        dy = dirs[b, 1]
-        s = 0
-        while s < ns:
-            x = ox + dx * radii[s]
-            y = oy + dy * radii[s]
+    s = np.zeros(nb, dtype=np.int64)  # each ray's next sample
+    active = np.arange(nb)  # the rays still going, first `live` entries
+    live = nb if ns > 0 else 0
+    while live:
+        kept = 0
+        for q in range(live):
+            b = active[q]
+            sb = s[b]
+            x = ox + dirs[b, 0] * radii[sb]
+            y = oy + dirs[b, 1] * radii[sb]
             c = math.floor(x / res)
             r = math.floor(y / res)
             if c < 0 or r < 0 or c >= cols or r >= rows or occupied[r, c]:
-                out[b] = min(radii[s] - 0.5 * step, range_m)
-                break
-            free_ahead = math.ceil(clear[r, c] / step) - 1  # samples within the bound
-            s += max(1, free_ahead)
+                out[b] = min(radii[sb] - 0.5 * step, range_m)
+                continue
+            sb += clear[r, c]
+            if sb < ns:
+                s[b] = sb
+                active[kept] = b
+                kept += 1
+        live = kept
     return out
 
 
@@ -402,12 +570,13 @@ def people_ranges(
     dirs: np.ndarray,
     range_m: float,
     ranges: np.ndarray,
-) -> np.ndarray:
-    """``ranges`` shortened where a beam meets a person's circle first (analytic hit); every
-    beam reads 0 when the origin is inside a person."""
+    out: np.ndarray,
+) -> None:
+    """``ranges`` shortened where a beam meets a person's circle first (analytic hit), into
+    ``out``; every beam reads 0 when the origin is inside a person."""
     nb = dirs.shape[0]
     inc = 2 * math.pi / nb
-    out = ranges.copy()
+    out[:] = ranges
     for p in range(people.shape[0]):
         rx = people[p, 0] - ox
         ry = people[p, 1] - oy
@@ -415,7 +584,8 @@ def people_ranges(
         if dist >= range_m + radius:
             continue
         if dist <= radius:
-            return np.zeros(nb)
+            out[:] = 0.0
+            return
         half = math.asin(min(1.0, radius / dist))
         k = math.ceil(half / inc) + 1
         centre = round(math.atan2(ry, rx) / inc)
@@ -429,7 +599,6 @@ def people_ranges(
                 out[b] = min(out[b], t - math.sqrt(disc))
     for b in range(nb):
         out[b] = min(out[b], range_m)
-    return out
 
 
 @njit(cache=True, nogil=True)
@@ -443,7 +612,15 @@ def flow_field(
 
     The grid is copied into a flat array with a ring of blocked cells around it, so testing
     whether a move exists is three lookups without bounds checks (twice as fast as indexing
-    the grid with its bounds checks, same result)."""
+    the grid with its bounds checks, same result).
+
+    Cells are settled from a bucket queue (buckets a quarter of the lightest edge wide)
+    instead of a binary heap when the weights allow one of bounded size: no edge leaves a
+    bucket for itself, so every cell in the bucket being emptied is final, in whatever order
+    they come. Both give the same result bit for bit: each distance is the least of
+    dist + weight over the cell's moves (the fixpoint, which is unique with positive
+    weights), and each next cell the first move reaching that least, all of which were
+    settled in an earlier bucket (or, in the heap, popped earlier)."""
     rows, cols = free.shape
     n = rows * cols
     dist = np.full(n, np.inf)
@@ -454,9 +631,14 @@ def flow_field(
         return dist, nxt  # a blocked destination is reachable from nowhere
     rcols = cols + 2
     ring = np.zeros((rows + 2) * rcols, dtype=np.bool_)
+    lo = np.inf
+    hi = 0.0
     for r in range(rows):
         for c in range(cols):
             ring[(r + 1) * rcols + c + 1] = free[r, c]
+            if free[r, c]:
+                lo = min(lo, cost[r, c])
+                hi = max(hi, cost[r, c])
     flat_cost = cost.ravel()
     # Per move, flat offsets in the grid of the target cell, and in the ring of the target
     # and of the two cells a diagonal must not cut: (r + dr, c) and (r, c + dc). For a
@@ -465,14 +647,100 @@ def flow_field(
     to_ring = offs[:, 0] * rcols + offs[:, 1]
     side_r = offs[:, 0] * rcols
     side_c = offs[:, 1].copy()
-    # Binary heap of (key, node) in two arrays, lazy deletion: at most one entry per improved
-    # edge, so 8 per cell bounds it.
+    # Every edge weighs within [w_lo, w_hi]; buckets of w_lo / 4 put the cells an edge
+    # reaches at least two buckets on, and a ring of w_hi / width + 3 buckets holds every
+    # key the queue can hold at once (from the current one to w_hi beyond it).
+    w_lo = np.min(steps) * 0.5 * (lo + lo)
+    w_hi = np.max(steps) * 0.5 * (hi + hi)
+    width = 0.25 * w_lo
+    if width > 0 and w_hi / width < MAX_BUCKETS:
+        _settle_buckets(
+            dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps, dest,
+            cols, rcols, width, int(w_hi / width) + 3,
+        )  # fmt: skip
+    else:
+        _settle_heap(
+            dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps, dest,
+            cols, rcols,
+        )  # fmt: skip
+    return dist, nxt
+
+
+MAX_BUCKETS = 4096
+"""flow_field's bucket ring holds at most this many buckets; weights spread wider than that
+(costs more than ~500 times apart) go through the binary heap instead."""
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _relax(
+    u: int,
+    d: float,
+    dist: np.ndarray,
+    done: np.ndarray,
+    nxt: np.ndarray,
+    ring: np.ndarray,
+    flat_cost: np.ndarray,
+    to_cell: np.ndarray,
+    to_ring: np.ndarray,
+    side_r: np.ndarray,
+    side_c: np.ndarray,
+    steps: np.ndarray,
+    dest: int,
+    cols: int,
+    rcols: int,
+    improved: np.ndarray,
+) -> int:
+    """Settle ``u`` at distance ``d``: its next cell is the settled neighbour minimising
+    dist + weight (every neighbour that can achieve dist[u] is settled by now, since weights
+    are positive), first in offs order on ties; the unsettled neighbours it brings closer go
+    into ``improved`` (their count is returned)."""
+    done[u] = True
+    ru = u + 2 * (u // cols) + rcols + 1  # u's index in the ring
+    best = np.inf
+    m = 0
+    for k in range(to_cell.shape[0]):
+        if not (ring[ru + to_ring[k]] and ring[ru + side_r[k]] and ring[ru + side_c[k]]):
+            continue
+        v = u + to_cell[k]
+        w = steps[k] * 0.5 * (flat_cost[u] + flat_cost[v])
+        if done[v]:
+            if u != dest and dist[v] + w < best:
+                best = dist[v] + w
+                nxt[u] = v
+            continue
+        nd = d + w
+        if nd < dist[v]:
+            dist[v] = nd
+            improved[m] = v
+            m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def _settle_heap(
+    dist: np.ndarray,
+    done: np.ndarray,
+    nxt: np.ndarray,
+    ring: np.ndarray,
+    flat_cost: np.ndarray,
+    to_cell: np.ndarray,
+    to_ring: np.ndarray,
+    side_r: np.ndarray,
+    side_c: np.ndarray,
+    steps: np.ndarray,
+    dest: int,
+    cols: int,
+    rcols: int,
+) -> None:
+    """flow_field's settling from a binary heap of (key, node), lazy deletion: at most one
+    entry per improved edge, so 8 per cell bounds it."""
+    n = dist.shape[0]
     hkey = np.empty(8 * n + 1)
     hnode = np.empty(8 * n + 1, dtype=np.int64)
     hkey[0] = 0.0
     hnode[0] = dest
     size = 1
-    nk = offs.shape[0]
+    improved = np.empty(to_cell.shape[0], dtype=np.int64)
     while size:
         d = hkey[0]
         u = hnode[0]
@@ -480,28 +748,72 @@ def flow_field(
         _sift_down(hkey, hnode, size)
         if done[u]:
             continue
-        done[u] = True
-        ru = u + 2 * (u // cols) + rcols + 1  # u's index in the ring
-        # Relax the unsettled neighbours; the next cell is the settled neighbour minimising
-        # dist + weight (every neighbour that can achieve dist[u] is settled by now, since
-        # weights are positive), first in offs order on ties.
-        best = np.inf
-        for k in range(nk):
-            if not (ring[ru + to_ring[k]] and ring[ru + side_r[k]] and ring[ru + side_c[k]]):
-                continue
-            v = u + to_cell[k]
-            w = steps[k] * 0.5 * (flat_cost[u] + flat_cost[v])
-            if done[v]:
-                if u != dest and dist[v] + w < best:
-                    best = dist[v] + w
-                    nxt[u] = v
-                continue
-            nd = d + w
-            if nd < dist[v]:
-                dist[v] = nd
-                _sift_up(hkey, hnode, size, nd, v)
-                size += 1
-    return dist, nxt
+        m = _relax(
+            u, d, dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps,
+            dest, cols, rcols, improved,
+        )  # fmt: skip
+        for q in range(m):
+            v = improved[q]
+            _sift_up(hkey, hnode, size, dist[v], v)
+            size += 1
+
+
+@njit(cache=True, nogil=True)
+def _settle_buckets(
+    dist: np.ndarray,
+    done: np.ndarray,
+    nxt: np.ndarray,
+    ring: np.ndarray,
+    flat_cost: np.ndarray,
+    to_cell: np.ndarray,
+    to_ring: np.ndarray,
+    side_r: np.ndarray,
+    side_c: np.ndarray,
+    steps: np.ndarray,
+    dest: int,
+    cols: int,
+    rcols: int,
+    width: float,
+    n_buckets: int,
+) -> None:
+    """flow_field's settling from a ring of ``n_buckets`` buckets of ``width``, each a linked
+    list of cells (a cell is in the bucket of every distance it was given that fell in a new
+    bucket; entries of settled cells are skipped). A cell is settled at its current
+    distance, which is final once its bucket comes up."""
+    n = dist.shape[0]
+    head = np.full(n_buckets, -1, dtype=np.int64)
+    node = np.empty(8 * n + 1, dtype=np.int64)
+    link = np.empty(8 * n + 1, dtype=np.int64)
+    node[0] = dest
+    link[0] = -1
+    head[0] = 0
+    used = 1
+    pending = 1
+    improved = np.empty(to_cell.shape[0], dtype=np.int64)
+    b = 0  # the bucket being emptied: distances in [b * width, (b + 1) * width)
+    while pending:
+        slot = b % n_buckets
+        e = head[slot]
+        if e < 0:
+            b += 1
+            continue
+        head[slot] = link[e]
+        pending -= 1
+        u = node[e]
+        if done[u]:
+            continue
+        m = _relax(
+            u, dist[u], dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c,
+            steps, dest, cols, rcols, improved,
+        )  # fmt: skip
+        for q in range(m):
+            v = improved[q]
+            s = int(dist[v] / width) % n_buckets
+            node[used] = v
+            link[used] = head[s]
+            head[s] = used
+            used += 1
+            pending += 1
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -541,3 +853,151 @@ def _sift_down(hkey: np.ndarray, hnode: np.ndarray, size: int) -> None:
         i = c
     hkey[i] = key
     hnode[i] = node
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _same_f32(held: float, x: float) -> bool:
+    """Whether ``x`` rounds to the float32 ``held`` bit for bit (a signed zero counts as
+    different from the other one; NaN, which marks an unknown value, from everything)."""
+    y = np.float32(x)
+    return y == held and (y != 0 or math.copysign(1.0, y) == math.copysign(1.0, held))
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _set_if_new(
+    held: np.ndarray,
+    j: int,
+    q: int,
+    x: float,
+    y: float,
+    ids: np.ndarray,
+    vals: np.ndarray,
+    at: int,
+) -> int:
+    """Queue agent ``j``'s quantity at columns q, q + 1 of ``held`` for setting to (x, y)
+    unless it holds exactly that already; returns the next free slot of ``ids``/``vals``."""
+    if _same_f32(held[j, q], x) and _same_f32(held[j, q + 1], y):
+        return at
+    ids[at] = j
+    vals[0, at] = x
+    vals[1, at] = y
+    held[j, q] = x
+    held[j, q + 1] = y
+    return at + 1
+
+
+@njit(cache=True, nogil=True)
+def orca_plan(
+    pos: np.ndarray,
+    vel: np.ndarray,
+    v_pref: np.ndarray,
+    orca_idx: np.ndarray,
+    robot: np.ndarray,
+    robot_mode: int,
+    held: np.ndarray,
+    reach2: float,
+    last: np.ndarray,
+    n_last: int,
+    ids: np.ndarray,
+    vals: np.ndarray,
+    flags: np.ndarray,
+    out: np.ndarray,
+) -> tuple[int, int, int, int]:
+    """Which RVO2 calls one ORCA substep needs (see OrcaCrowd.velocities).
+
+    ``held`` mirrors in float32 what the RVO2 simulator holds for each agent (people first,
+    then the robot when ``robot_mode`` > 0): position, velocity, preferred velocity, and
+    in column 6 the maximum speed; NaN marks a value not known. ``robot_mode`` 1: the robot
+    keeps what it holds, 2: it is set to ``robot`` (x, y, vx, vy). ``ids`` has room for
+    three runs of 2 * ``held`` rows' worth of calls, then the ORCA people to read back.
+
+    First the velocities read after the last step (rows ``ids[-k:][:n_last]`` of ``last``)
+    go into the mirror. Then ``ids`` / ``vals`` (x row, y row) get the agents and values to
+    set, in three runs: positions (every agent whose held one differs), velocities (only of
+    agents some ORCA person may read: within ``reach2`` squared distance of one; the others
+    are not read before they are set again), preferred velocities of the ORCA people to read
+    back; then the tail of ``ids`` the people to read after the step. An ORCA person with
+    nobody within ``reach2`` has no ORCA constraint, so RVO2 would return its preferred
+    velocity as float32 when that is below its maximum speed: that goes straight into its
+    row of ``out``. ``flags`` is scratch (one per agent and per ORCA person). Returns the ends
+    of the three runs and the number to read; the mirror is left as RVO2's state after the
+    step but for the velocities to be read.
+    """
+    n = pos.shape[0]
+    m = held.shape[0]
+    k = orca_idx.shape[0]
+    tail = ids.shape[0] - k
+    for g in range(n_last):
+        i = ids[tail + g]
+        held[i, 2] = last[i, 0]
+        held[i, 3] = last[i, 1]
+    # Where everyone should be this substep (the robot, row n, as asked or as held).
+    if robot_mode == 2:
+        rx, ry, rvx, rvy = robot[0], robot[1], robot[2], robot[3]
+    elif robot_mode == 1:
+        rx, ry, rvx, rvy = held[n, 0], held[n, 1], held[n, 2], held[n, 3]
+    else:
+        rx = ry = rvx = rvy = 0.0
+    flags[:] = 0  # per agent: 1 ORCA, 2 may be read; per ORCA person (m + r): 1 to read
+    for r in range(k):
+        i = orca_idx[r]
+        flags[i] |= 1
+        xi = pos[i, 0]
+        yi = pos[i, 1]
+        for j in range(m):
+            if j == i:
+                continue
+            xj = pos[j, 0] if j < n else rx
+            yj = pos[j, 1] if j < n else ry
+            dx = xj - xi
+            dy = yj - yi
+            if dx * dx + dy * dy < reach2:
+                flags[m + r] = 1
+                flags[j] |= 2
+        if flags[m + r]:
+            flags[i] |= 2
+        else:
+            px = np.float32(v_pref[i, 0])
+            py = np.float32(v_pref[i, 1])
+            ms = held[i, 6]
+            if px * px + py * py <= 0.9999 * ms * ms:
+                out[i, 0] = px
+                out[i, 1] = py
+            else:
+                flags[m + r] = 1
+    keep = robot_mode == 1  # the robot is not set at all
+    a = 0
+    for j in range(m):
+        if not (keep and j == n):
+            x, y = (pos[j, 0], pos[j, 1]) if j < n else (rx, ry)
+            a = _set_if_new(held, j, 0, x, y, ids, vals, a)
+    b = a
+    for j in range(m):
+        if flags[j] & 2 and not (keep and j == n):
+            x, y = (vel[j, 0], vel[j, 1]) if j < n else (rvx, rvy)
+            b = _set_if_new(held, j, 2, x, y, ids, vals, b)
+    c = b
+    n_read = 0
+    for r in range(k):
+        if flags[m + r]:
+            i = orca_idx[r]
+            c = _set_if_new(held, i, 4, v_pref[i, 0], v_pref[i, 1], ids, vals, c)
+            ids[tail + n_read] = i
+            n_read += 1
+    # What the step leaves: everyone's velocity becomes its new one and its position moves by
+    # it. The others consider no neighbours and have a zero preferred velocity, so theirs is
+    # exactly zero and they stay (x + 0, which only turns -0 into +0). An ORCA person's
+    # position is not known; its velocity is once read (or is not needed).
+    zero = np.float32(0.0)
+    for j in range(m):
+        if flags[j] & 1:
+            held[j, 0] = np.nan
+            held[j, 1] = np.nan
+            held[j, 2] = np.nan
+            held[j, 3] = np.nan
+        else:
+            held[j, 0] = held[j, 0] + zero
+            held[j, 1] = held[j, 1] + zero
+            held[j, 2] = zero
+            held[j, 3] = zero
+    return a, b, c, n_read

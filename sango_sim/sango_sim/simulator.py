@@ -43,6 +43,10 @@ class StepInfo:
     timeout: bool
 
 
+_GoalKey = tuple[float, float, float, float, GoalPath]
+"""(x, y, goal x, goal y, goal path): what the distances to the goal are a function of."""
+
+
 @dataclass(frozen=True)
 class _StaticWorld:
     """What depends only on the static cells: built once for a blueprint world."""
@@ -55,6 +59,22 @@ class _StaticWorld:
     plan: PlanGrid  # the people's planning grid
     centers: NDArray[np.float64]  # centre of every path_mask cell (row-major order)
     regions: NDArray[np.int32]  # the region label of each of those cells
+    members: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]]
+    """Per region label: its cells (indices into centers, ascending) and their centres."""
+
+
+def _region_members(
+    centers: NDArray[np.float64], regions: NDArray[np.int32]
+) -> dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]]:
+    """Per region label, the indices of its cells (ascending) and their centres, so drawing a
+    goal in the start's region does not scan every cell of the corridor."""
+    order = np.argsort(regions, kind="stable")
+    split = np.flatnonzero(np.diff(regions[order])) + 1
+    return {
+        int(regions[idx[0]]): (idx, np.ascontiguousarray(centers[idx]))
+        for idx in np.split(order, split)
+        if len(idx)
+    }
 
 
 class Simulator:
@@ -85,6 +105,7 @@ class Simulator:
         self.goal_path: GoalPath
         self.t = 0
         self.episode = -1
+        self._distances: tuple[_GoalKey, tuple[float, float]] | None = None
         self.reset(seed)
 
     # ----------------------------------------------------------------- episode
@@ -104,6 +125,8 @@ class Simulator:
             mask = path_mask(grid, cfg.agent.clearance_m)
             labels, _ = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
             rows, cols = np.nonzero(mask)
+            centers = grid.center_of(rows, cols)
+            regions = labels[rows, cols]
             self._world = _StaticWorld(
                 grid,
                 Lidar(cfg.lidar, grid),
@@ -111,8 +134,9 @@ class Simulator:
                 nearest_mask_cells(mask),
                 labels,
                 Crowd.plan_grid(grid, cfg.people),
-                grid.center_of(rows, cols),
-                labels[rows, cols],
+                centers,
+                regions,
+                _region_members(centers, regions),
             )
         w = self._world
         self.grid = w.grid
@@ -129,8 +153,9 @@ class Simulator:
         )
         self.t = 0
         self.trail = [self.agent_xy.copy()]
-        self.shortest_path_m = self.geodesic_to_goal(self.agent_xy)
-        d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        d, self.shortest_path_m = self._goal_distances(
+            float(self.agent_xy[0]), float(self.agent_xy[1])
+        )
         info = self._info(STAY, "none", d, self.shortest_path_m)
         self.last_info = info
         self.last_scan, self.last_static_scan = self.lidar.scan_both(
@@ -152,8 +177,9 @@ class Simulator:
         cand = np.arange(len(centers))
         for _ in range(200):
             a = int(self.rng.choice(cand))
-            same = cand[(lab[cand] == lab[a])]
-            far = same[np.hypot(*(centers[same] - centers[a]).T) >= cfg.min_start_goal_m]
+            same, pts = w.members[int(lab[a])]  # the cells of a's region, as lab == lab[a]
+            ca = centers[a]
+            far = same[np.hypot(pts[:, 0] - ca[0], pts[:, 1] - ca[1]) >= cfg.min_start_goal_m]
             if len(far) == 0:
                 continue
             b = int(self.rng.choice(far))
@@ -171,21 +197,24 @@ class Simulator:
         """Apply one king move, advance people by dt, sense, and report."""
         cfg = self.config
         delta = move_delta(action)
-        prev_d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
-        prev_geo = self.geodesic_to_goal(self.agent_xy)
-        start = self.agent_xy
+        ax, ay = float(self.agent_xy[0]), float(self.agent_xy[1])
+        prev_d, prev_geo = self._goal_distances(ax, ay)
         blocked = "none"
         if action != STAY:
-            res = self.grid.resolution_m
-            for k in range(1, cfg.agent.step_cells + 1):
-                p = self.agent_xy + delta * (k * res)
-                kind = self.grid.kind_at_point(float(p[0]), float(p[1]))
-                if kind != FREE:
-                    blocked = "boundary" if kind == BOUNDARY else "static"
-                    break
-            if blocked == "none":
-                self.agent_xy = self.agent_xy + delta * (cfg.agent.step_cells * res)
-        self.crowd.step(cfg.dt_s, self.agent_xy, (self.agent_xy - start) / cfg.dt_s)
+            # The points k cells along the move, in scalar arithmetic: the same roundings as
+            # agent_xy + delta * (k * res) element by element.
+            dx, dy = int(delta[0]), int(delta[1])
+            n = cfg.agent.step_cells
+            kind = self.grid.first_blocked(ax, ay, dx, dy, n)
+            if kind != FREE:
+                blocked = "boundary" if kind == BOUNDARY else "static"
+            else:
+                hop = n * self.grid.resolution_m
+                self.agent_xy = np.array([ax + dx * hop, ay + dy * hop])
+        robot_vel = None
+        if self.crowd.cfg.react_to_robot:
+            robot_vel = (self.agent_xy - np.array([ax, ay])) / cfg.dt_s
+        self.crowd.step(cfg.dt_s, self.agent_xy, robot_vel)
         self.t += 1
         self.trail.append(self.agent_xy.copy())
         info = self._info(int(action), blocked, prev_d, prev_geo)
@@ -202,6 +231,21 @@ class Simulator:
             return np.zeros(2)
         return (self.trail[-1] - self.trail[-2]) / self.config.dt_s
 
+    def _goal_distances(self, x: float, y: float) -> tuple[float, float]:
+        """(straight-line, geodesic) distance from (x, y) to the goal.
+
+        Each step needs them at the robot's old position (progress) and at its new one, which
+        is the next step's old one: the last answer is kept with the point and the goal it
+        was for, so a step computes them once unless someone moved the robot or the goal."""
+        gx, gy = float(self.goal_xy[0]), float(self.goal_xy[1])
+        key = (x, y, gx, gy, self.goal_path)
+        if self._distances is not None and self._distances[0] == key:
+            return self._distances[1]
+        d = float(np.hypot(gx - x, gy - y))
+        out = (d, self.goal_path.geodesic_at(x, y))
+        self._distances = (key, out)
+        return out
+
     def _info(self, action: int, blocked: str, prev_d: float, prev_geo: float) -> StepInfo:
         cfg = self.config
         ax, ay = float(self.agent_xy[0]), float(self.agent_xy[1])
@@ -213,7 +257,7 @@ class Simulator:
             cfg.lidar.view_range_m,
         )
         collision = "dynamic" if len(hit) else blocked
-        d = float(np.hypot(*(self.goal_xy - self.agent_xy)))
+        d, geo = self._goal_distances(ax, ay)
         reached = d <= cfg.agent.goal_tolerance_m
         return StepInfo(
             t=self.t,
@@ -225,7 +269,7 @@ class Simulator:
             in_view=in_view,
             dist_to_goal_m=d,
             prev_dist_to_goal_m=prev_d,
-            geo_dist_to_goal_m=self.geodesic_to_goal(self.agent_xy),
+            geo_dist_to_goal_m=geo,
             prev_geo_dist_to_goal_m=prev_geo,
             boundary_dist_m=self.grid.boundary_distance_at(ax, ay),
             reached_goal=bool(reached),

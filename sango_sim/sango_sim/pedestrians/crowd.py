@@ -9,6 +9,7 @@ person at least its radius away from walls and static obstacles.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
@@ -64,6 +65,7 @@ class Crowd:
         self._wall: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self.robot_radius_m = float(robot_radius_m)
         self._robot: tuple[tuple[float, float], tuple[float, float]] | None = None
+        self._model_cdf: list[float] | None = None
         if n == 0:
             self._orca = None
             return
@@ -85,7 +87,9 @@ class Crowd:
         self._walk_followers = np.array(followers, dtype=np.int64)
         self._slot = np.array(slots, dtype=float).reshape(-1, 2)
         self._moving = np.nonzero(~self.standing)[0]
+        self._arrived = np.empty(n, dtype=np.int64)  # _respawn's buffer
         self._is_sfm = (self.model == SFM) & ~self.standing
+        self._any_sfm = bool(self._is_sfm.any())
         orca_idx = np.nonzero((self.model == ORCA) & ~self.standing)[0]
         self._orca_idx = orca_idx
         self._orca = (
@@ -143,36 +147,44 @@ class Crowd:
         self._noisy_built[k] = True
 
     def _choose_model(self) -> int:
-        w = np.array([self.cfg.weight_astar, self.cfg.weight_sfm, self.cfg.weight_orca], float)
-        return int(self.rng.choice(3, p=w / w.sum()))
+        """A model drawn with the configured weights: what ``rng.choice(3, p=weights / sum)``
+        draws (one uniform double, placed in the cumulative distribution the way numpy
+        places it), from a distribution built once instead of per draw."""
+        if self._model_cdf is None:
+            w = np.array([self.cfg.weight_astar, self.cfg.weight_sfm, self.cfg.weight_orca], float)
+            cdf = (w / w.sum()).cumsum()
+            cdf /= cdf[-1]
+            self._model_cdf = cdf.tolist()
+        return bisect.bisect_right(self._model_cdf, self.rng.random())
 
     def _fits(
         self,
-        p: NDArray[np.float64],
+        pts: NDArray[np.float64],
         placed: NDArray[np.float64],
         count: int,
-        keep_clear: list[NDArray[np.float64]],
+        keep_clear: list[tuple[float, float]],
         keep_m: float,
     ) -> bool:
-        """Whether a person at ``p`` keeps clear of obstacles, of the first ``count`` people
-        of ``placed`` and of the ``keep_clear`` points."""
-        x, y = float(p[0]), float(p[1])
+        """Whether people at ``pts`` (a group) keep clear of obstacles, of the first ``count``
+        people of ``placed``, of each other and of the ``keep_clear`` points."""
+        for x, y in pts.tolist():
+            if not all(math.dist((x, y), q) >= keep_m for q in keep_clear):
+                return False
         g = self.grid
         rows, cols = g.cells.shape
-        if not kernels.fits(
-            x,
-            y,
-            placed,
-            count,
-            self.radius_m + 0.02,
-            2 * self.radius_m + 0.1,
-            g.nearest_squares,
-            float(g.resolution_m),
-            rows,
-            cols,
-        ):
-            return False
-        return all(math.dist(p, q) >= keep_m for q in keep_clear)
+        return bool(
+            kernels.fits(
+                pts,
+                placed,
+                count,
+                self.radius_m + 0.02,
+                2 * self.radius_m + 0.1,
+                g.nearest_squares,
+                float(g.resolution_m),
+                rows,
+                cols,
+            )
+        )
 
     def _place(self, keep_clear: list[NDArray[np.float64]], keep_m: float) -> None:
         cfg, rng, n = self.cfg, self.rng, self.n
@@ -192,57 +204,64 @@ class Crowd:
         used = sum(s for s, _ in sizes)
         sizes += [(1, False)] * (n - used)
         placed = np.zeros((n, 2))  # rows [:i] are the people placed so far
+        # The points to keep clear of, as floats (math.dist gives the same on either).
+        keep = [(float(q[0]), float(q[1])) for q in keep_clear]
+        plan = self.plan
         i = 0
         for size, standing in sizes:
             for _attempt in range(200):
-                c = self.plan.random_free(rng) + rng.uniform(-0.2, 0.2, 2) * self.plan.cell_m
+                c = plan.random_free(rng) + rng.uniform(-0.2, 0.2, 2) * plan.cell_m
                 if size == 1:
                     pts = c[None, :]
                 else:
                     ring = 0.45 + 0.1 * size if standing else 0.35 + 0.08 * size
                     ang = rng.uniform(0, 2 * np.pi) + np.arange(size) * 2 * np.pi / size
                     pts = c + ring * np.stack([np.cos(ang), np.sin(ang)], 1)
-                ok = True
-                for k, p in enumerate(pts):
-                    if not self._fits(p, placed, i + k, keep_clear, keep_m):
-                        ok = False
-                        break
-                    placed[i + k] = p  # kept only if the whole group fits
-                if ok:
+                if self._fits(pts, placed, i, keep, keep_m):
+                    placed[i : i + size] = pts
                     break
             else:
                 raise PlacementError(
                     f"people.n_dynamic: could place only {i} of {n} people in this world; "
                     "lower n_dynamic or use a larger world"
                 )
-            idx = np.arange(i, i + size)
-            self.pos[idx] = pts
+            group = slice(i, i + size)
+            self.pos[group] = pts
             model = self._choose_model()
-            self.model[idx] = model
-            self.speed[idx] = rng.uniform(cfg.speed_min_mps, cfg.speed_max_mps)
-            self.standing[idx] = standing
+            self.model[group] = model
+            self.speed[group] = rng.uniform(cfg.speed_min_mps, cfg.speed_max_mps)
+            self.standing[group] = standing
             dk = int(rng.integers(len(self.destinations)))
-            self.dest_k[idx] = dk
+            self.dest_k[group] = dk
             if model == ASTAR and not standing:
                 self._need_noisy(dk)
+            idx = np.arange(i, i + size)
             if size > 1:
-                self.group_of[idx] = len(self.groups)
+                self.group_of[group] = len(self.groups)
                 self.groups.append(idx)
             self._new_offsets(idx)
             i += size
 
     def _new_offsets(self, idx: NDArray[np.int64]) -> None:
         jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
+        if len(idx) == 1:  # most calls: one person, in scalar indexing
+            i = int(idx[0])
+            self.offset[i] = jit[0] if self.model[i] == ASTAR else 0.0
+            return
         jit[self.model[idx] != ASTAR] = 0.0
         self.offset[idx] = jit
 
     # ----------------------------------------------------------------- motion
     def _respawn(self, moving: NDArray[np.int64]) -> None:
         """People (and whole walking groups) at their destination pick another one."""
-        arrived = kernels.arrived(self.pos, self.destinations, self.dest_k, moving, ARRIVE_M)
+        buf = self._arrived
+        n_arrived = kernels.arrived_into(
+            self.pos, self.destinations, self.dest_k, moving, ARRIVE_M, buf
+        )
         n_dest = len(self.destinations)
-        if len(arrived) == 0 or n_dest < 2:
+        if n_arrived == 0 or n_dest < 2:
             return
+        arrived = buf[:n_arrived]
         done: set[int] = set()
         group_of = self.group_of.tolist()
         for i in arrived.tolist():
@@ -287,7 +306,8 @@ class Crowd:
             return
         self._respawn(self._moving)
         plan = self.plan
-        v_des = kernels.desired_velocities(
+        v_des = np.empty_like(self.pos)
+        kernels.desired_velocities(
             self.pos,
             self.speed,
             self.model,
@@ -304,6 +324,7 @@ class Crowd:
             self._walk_followers,
             self._slot,
             h,
+            v_des,
         )
         new_vel = v_des.copy()
         grid = self.grid
@@ -312,7 +333,7 @@ class Crowd:
         if self._wall is None:
             self._wall = grid.obstacle_distance(self.pos)
         wd, wu = self._wall
-        if self._is_sfm.any():
+        if self._any_sfm:
             kernels.sfm_velocities(
                 self.pos,
                 self.vel,
@@ -333,13 +354,12 @@ class Crowd:
                 self.robot_radius_m if self._robot else -1.0,
             )
         if self._orca is not None:
-            new_vel[self._orca_idx] = self._orca.velocities(
-                self.pos, self.vel, v_des, self._orca_idx, self._robot
-            )
-        new_vel[self.standing] = 0.0
-        self.pos, self.vel = kernels.move_people(
+            self._orca.velocities(self.pos, self.vel, v_des, self._orca_idx, self._robot, new_vel)
+        pos, vel = np.empty_like(self.pos), np.empty_like(self.pos)
+        kernels.move_people_into(
             self.pos,
             new_vel,
+            self.standing,
             h,
             self.radius_m,
             nearest,
@@ -348,7 +368,10 @@ class Crowd:
             cols,
             wd,
             wu,
+            pos,
+            vel,
         )
+        self.pos, self.vel = pos, vel
 
     # ----------------------------------------------------------------- queries
     def path_of(self, i: int) -> list[tuple[int, int]]:

@@ -9,6 +9,7 @@ which is what A* with the same costs returns (tests compare both).
 from __future__ import annotations
 
 import math
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +18,21 @@ from .. import kernels
 
 _OFFS = np.array([(0, 1), (0, -1), (1, 0), (-1, 0), (1, 1), (1, -1), (-1, 1), (-1, -1)])
 _STEP = np.array([1, 1, 1, 1, math.sqrt(2), math.sqrt(2), math.sqrt(2), math.sqrt(2)])
+
+
+_UNIT_COSTS: dict[tuple[int, int], NDArray[np.float64]] = {}
+
+
+def _unit_costs(shape: tuple[int, int]) -> NDArray[np.float64]:
+    """An array of ones of ``shape``, kept per shape: unit-cost fields (the robot's goal
+    field every episode) need not fill a fresh one each time. Only kernels.flow_field reads
+    it (it stays writeable so the kernel sees one argument type for every cost array)."""
+    ones = _UNIT_COSTS.get(shape)
+    if ones is None:
+        if len(_UNIT_COSTS) >= 8:
+            _UNIT_COSTS.clear()
+        ones = _UNIT_COSTS[shape] = np.ones(shape)
+    return ones
 
 
 class FlowField:
@@ -32,15 +48,22 @@ class FlowField:
     ) -> None:
         rows, cols = free.shape
         free = np.ascontiguousarray(free, dtype=bool)
-        c = np.ones(free.shape) if cost is None else np.ascontiguousarray(cost, dtype=float)
-        if c.shape != free.shape or not (np.isfinite(c[free]).all() and (c[free] > 0).all()):
-            raise ValueError("FlowField: cost must have the grid's shape, finite and > 0")
+        if cost is None:
+            c = _unit_costs(free.shape)  # valid by construction
+        else:
+            c = np.ascontiguousarray(cost, dtype=float)
+            if c.shape != free.shape or not (np.isfinite(c[free]).all() and (c[free] > 0).all()):
+                raise ValueError("FlowField: cost must have the grid's shape, finite and > 0")
         self.dest = dest
         self.shape = (rows, cols)
         dist, nxt = kernels.flow_field(free, c, dest[0] * cols + dest[1], _OFFS, _STEP)
         self.dist: NDArray[np.float64] = dist.reshape(rows, cols)
         self.next_flat: NDArray[np.int64] = nxt
-        self.reachable: NDArray[np.bool_] = np.isfinite(self.dist)
+
+    @cached_property
+    def reachable(self) -> NDArray[np.bool_]:
+        """Cells from which the destination can be reached (finite distance)."""
+        return np.isfinite(self.dist)
 
     def path(self, start: tuple[int, int], max_len: int = 100_000) -> list[tuple[int, int]]:
         """The recorded optimal path of cells from ``start`` to the destination."""

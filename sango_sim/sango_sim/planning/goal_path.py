@@ -62,18 +62,25 @@ class GoalPath:
         # nearest corridor cell of every cell, for points off the corridor
         idx = nearest_mask_cells(m) if mask_nearest is None else mask_nearest
         self._near_r, self._near_c = idx[0], idx[1]
+        self._rows, self._cols = grid.cells.shape
+        self._res = grid.resolution_m
 
     def _cell(self, xy: NDArray[np.float64]) -> tuple[int, int]:
+        return self._cell_at(float(xy[0]), float(xy[1]))
+
+    def _cell_at(self, x: float, y: float) -> tuple[int, int]:
         # Scalar arithmetic: this runs several times per step on one point.
-        g = self.grid
-        rows, cols = g.cells.shape
-        c = min(max(int(float(xy[0]) / g.resolution_m), 0), cols - 1)
-        r = min(max(int(float(xy[1]) / g.resolution_m), 0), rows - 1)
+        c = min(max(int(x / self._res), 0), self._cols - 1)
+        r = min(max(int(y / self._res), 0), self._rows - 1)
         return int(self._near_r[r, c]), int(self._near_c[r, c])
 
     def geodesic_m(self, xy: NDArray[np.float64]) -> float:
         """Path distance (m) to the goal; inf where the goal cannot be reached."""
-        r, c = self._cell(xy)
+        return self.geodesic_at(float(xy[0]), float(xy[1]))
+
+    def geodesic_at(self, x: float, y: float) -> float:
+        """`geodesic_m` of the point (x, y)."""
+        r, c = self._cell_at(x, y)
         return float(self.field.dist[r, c]) * self.grid.resolution_m
 
     def waypoint(self, xy: NDArray[np.float64], lookahead_m: float = 1.0) -> NDArray[np.float64]:

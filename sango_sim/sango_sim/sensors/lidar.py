@@ -16,6 +16,14 @@ STATIC_CACHE_SCANS = 256
 """Static scans a Lidar keeps (:meth:`Lidar.grid_ranges`): 2.8 KB each at 360 beams."""
 
 
+def _point(xy: NDArray[np.float64]) -> tuple[float, float]:
+    """A point as two floats (any 2-element array or sequence)."""
+    if isinstance(xy, np.ndarray) and xy.shape == (2,):
+        return float(xy[0]), float(xy[1])
+    x, y = (float(v) for v in np.asarray(xy, dtype=float).reshape(2))
+    return x, y
+
+
 class Lidar:
     """``n_beams`` rays over 2*pi starting at angle 0 (the +x axis), counter-clockwise.
 
@@ -35,13 +43,27 @@ class Lidar:
         self.radii = np.arange(step, cfg.range_m + step, step)
         self._occ = np.ascontiguousarray(grid.occupied)
         self._res = grid.resolution_m
-        # Lower bound on the distance from any point of a cell to any occupied cell or to the
-        # outside of the grid (a ring of occupied cells around it): centre distance minus half
-        # a diagonal at each end (see kernels.grid_ranges).
-        ring = np.pad(grid.occupied, 1, constant_values=True)
-        centre = ndimage.distance_transform_edt(~ring)[1:-1, 1:-1] * grid.resolution_m
-        self._clear = np.maximum(centre - np.sqrt(2.0) * grid.resolution_m, 0.0)
+        self._clear = self._clear_samples(grid, self.radii)
         self._static: OrderedDict[tuple[float, float], NDArray[np.float64]] = OrderedDict()
+
+    @staticmethod
+    def _clear_samples(grid: GridMap, radii: NDArray[np.float64]) -> NDArray[np.int16]:
+        """Per cell, the samples a ray may skip from any point of it (see kernels.grid_ranges).
+
+        The distance from a cell to the nearest occupied cell or outside of the grid (a ring
+        of occupied cells around it), square to square, is the centre distance from the cell
+        to the nearest cell touching one: from a point of the cell, every sample closer than
+        that is free. Samples k steps ahead with k < ceil(distance / step) are, so the next one
+        to test is that many ahead (at least 1). The distance loses a nanometre against the
+        rounding of sample coordinates; the skip is capped where int16 ends (any smaller skip
+        gives the same ranges, only slower)."""
+        res = grid.resolution_m
+        ring = np.pad(grid.occupied, 1, constant_values=True)
+        touching = ndimage.binary_dilation(ring, structure=np.ones((3, 3), dtype=bool))
+        gap = ndimage.distance_transform_edt(~touching)[1:-1, 1:-1] * res - 1e-9
+        step = radii[1] - radii[0] if len(radii) > 1 else radii[0]
+        skip = np.clip(np.ceil(gap / step), 1, np.iinfo(np.int16).max)
+        return np.ascontiguousarray(skip.astype(np.int16))
 
     @property
     def angle_increment(self) -> float:
@@ -67,7 +89,7 @@ class Lidar:
         They depend on nothing but the origin, and a robot on king moves often comes back to
         a point it was at (it waits, is blocked, turns back), so the last STATIC_CACHE_SCANS
         origins' ranges are kept; a repeat costs a copy instead of casting every ray."""
-        x, y = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))
+        x, y = _point(origin)
         key = (x, y)  # equal keys (0.0 == -0.0) cast equal rays
         ranges = self._static.get(key)
         if ranges is None:
@@ -92,9 +114,10 @@ class Lidar:
         """``ranges`` shortened where a beam hits a person's circle first (0 everywhere when
         the origin is inside a person); only beams within a person's angular half-width are
         tested."""
-        x, y = (float(v) for v in np.asarray(origin, dtype=float).reshape(2))
+        x, y = _point(origin)
         pts = np.ascontiguousarray(np.asarray(people, dtype=float).reshape(-1, 2))
-        return kernels.people_ranges(
+        out = np.empty(len(self.dirs))
+        kernels.people_ranges(
             x,
             y,
             pts,
@@ -102,4 +125,6 @@ class Lidar:
             self.dirs,
             self.cfg.range_m,
             np.asarray(ranges, dtype=float),
+            out,
         )
+        return out

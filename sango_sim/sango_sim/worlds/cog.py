@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage
 
+from .. import kernels
 from ..config import WorldConfig
 from ..errors import PlacementError
 from .grid import BOUNDARY, FREE, STATIC
-
-_EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def build_cog_cells(cfg: WorldConfig, rng: np.random.Generator) -> np.ndarray:
@@ -34,13 +32,9 @@ def build_cog_cells(cfg: WorldConfig, rng: np.random.Generator) -> np.ndarray:
             )
         r = int(rng.integers(1, rows - 1 - s + 1))
         c = int(rng.integers(1, cols - 1 - s + 1))
-        if (cells[r : r + s, c : c + s] != FREE).any():
+        # Free under the square, and the floor still one region with it placed:
+        if not kernels.one_free_region(cells, r, c, s, FREE):
             continue
-        trial = cells.copy()
-        trial[r : r + s, c : c + s] = STATIC
-        _, n_regions = ndimage.label(trial == FREE, structure=_EIGHT)
-        if n_regions != 1:
-            continue
-        cells = trial
+        cells[r : r + s, c : c + s] = STATIC
         placed += 1
     return cells

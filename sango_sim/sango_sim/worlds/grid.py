@@ -16,9 +16,6 @@ from .. import kernels
 
 FREE, WALL, STATIC, BOUNDARY = 0, 1, 2, 3
 
-# Neighbourhood used to refine the nearest-obstacle lookup of a point.
-_NEIGH = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], dtype=np.int64)
-
 
 @dataclass(frozen=True, eq=False)
 class GridMap:
@@ -42,18 +39,14 @@ class GridMap:
         rows, cols = occ.shape
         if occ.any():
             _, idx = ndimage.distance_transform_edt(~occ, return_indices=True)
-            rr, cc = np.mgrid[0:rows, 0:cols]
-            nr = np.clip(rr[..., None] + _NEIGH[:, 0], 0, rows - 1)
-            nc = np.clip(cc[..., None] + _NEIGH[:, 1], 0, cols - 1)
-            res = self.resolution_m
-            cand = np.stack([idx[1][nr, nc] * res, idx[0][nr, nc] * res], axis=-1)  # (r,c,9,2)
+            cand = kernels.nearest_squares(
+                np.ascontiguousarray(idx[0]),
+                np.ascontiguousarray(idx[1]),
+                float(self.resolution_m),
+            )
         else:
-            cand = np.full((rows, cols, 9, 2), np.inf)
-        object.__setattr__(
-            self,
-            "nearest_squares",
-            np.ascontiguousarray(cand.reshape(rows * cols, 9, 2), dtype=np.float64),
-        )
+            cand = np.full((rows * cols, 9, 2), np.inf)
+        object.__setattr__(self, "nearest_squares", cand)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -94,6 +87,13 @@ class GridMap:
         out = self.cells[rows, cols].copy()
         out[~inside] = BOUNDARY
         return out
+
+    def first_blocked(self, x: float, y: float, dx: int, dy: int, n: int) -> int:
+        """`kind_at_point` of (x + k dx res, y + k dy res) for k = 1..n: the first kind that is
+        not FREE, or FREE (one compiled call for the robot's move of n cells)."""
+        return int(
+            kernels.first_blocked(self.cells, float(self.resolution_m), x, y, dx, dy, n, BOUNDARY)
+        )
 
     def kind_at_point(self, x: float, y: float) -> int:
         """`kind_at` of one point, in scalar arithmetic (the robot's move check)."""

@@ -1,0 +1,343 @@
+"""The simulator's fast paths give what the plain computations give, bit for bit: ORCA with
+skipped pyrvo calls, the LiDAR's skip table, the flow field's bucket queue, the robot's
+cached goal distances, the crowd's one-draw model choice and the compiled grid helpers."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from sango_sim import kernels
+from sango_sim.config import LidarConfig
+from sango_sim.pedestrians import crowd as crowd_module
+from sango_sim.pedestrians.orca import OrcaCrowd
+from sango_sim.planning.flow import _OFFS, _STEP, FlowField
+from sango_sim.scenarios import get_scenario
+from sango_sim.sensors import Lidar
+from sango_sim.simulator import Simulator
+from sango_sim.worlds.grid import BOUNDARY, FREE, STATIC, WALL, GridMap
+
+
+def _every_call(
+    orca: OrcaCrowd,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    v_pref: np.ndarray,
+    orca_idx: np.ndarray,
+    robot: Any,
+) -> np.ndarray:
+    """One ORCA substep making every pyrvo call: each agent's position and velocity, each ORCA
+    person's preferred velocity, each ORCA person's result read back."""
+    sim = orca.sim
+    for i, (p, v) in enumerate(zip(pos.tolist(), vel.tolist(), strict=True)):
+        sim.set_agent_position(i, p)
+        sim.set_agent_velocity(i, v)
+    if orca.robot_id is not None and robot is not None:
+        sim.set_agent_position(orca.robot_id, robot[0])
+        sim.set_agent_velocity(orca.robot_id, robot[1])
+    for i, v in zip(orca_idx.tolist(), v_pref[orca_idx].tolist(), strict=True):
+        sim.set_agent_pref_velocity(i, v)
+    sim.do_step()
+    got = [sim.get_agent_velocity(i).to_tuple() for i in orca_idx.tolist()]
+    return np.array(got, dtype=float).reshape(-1, 2)
+
+
+class _Checked:
+    """The crowd's ORCA, run beside a twin that makes every call; they must agree."""
+
+    substeps = 0
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.fast = OrcaCrowd(*args, **kwargs)
+        self.plain = OrcaCrowd(*args, **kwargs)
+
+    def velocities(
+        self,
+        pos: np.ndarray,
+        vel: np.ndarray,
+        v_pref: np.ndarray,
+        orca_idx: np.ndarray,
+        robot: Any = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
+        want = _every_call(self.plain, pos, vel, v_pref, orca_idx, robot)
+        got = self.fast.velocities(pos, vel, v_pref, orca_idx, robot, out)
+        rows = got[orca_idx] if out is not None else got
+        assert rows.tobytes() == want.tobytes()
+        _Checked.substeps += 1
+        return got
+
+
+@pytest.mark.parametrize(
+    "name, react, weights",
+    [
+        ("env-2", False, None),
+        ("env-1", True, None),
+        ("env-3", True, (0.0, 0.0, 1.0)),  # everyone ORCA: dense neighbourhoods
+        ("cog-medium", True, (1.0, 1.0, 2.0)),
+    ],
+)
+def test_orca_skipping_calls_changes_no_velocity(
+    monkeypatch: pytest.MonkeyPatch, name: str, react: bool, weights: Any
+) -> None:
+    cfg = get_scenario(name).config
+    people = replace(cfg.people, react_to_robot=react)
+    if weights is not None:
+        people = replace(
+            people, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
+        )
+    monkeypatch.setattr(crowd_module, "OrcaCrowd", _Checked)
+    _Checked.substeps = 0
+    sim = Simulator(replace(cfg, people=people), seed=3)
+    rng = np.random.default_rng(3)
+    for t in range(120):
+        if t % 25 == 24:
+            sim.crowd.step(cfg.dt_s)  # no robot given: RVO2 keeps the robot it holds
+        info = sim.step(int(rng.integers(9)))
+        if info.reached_goal or info.timeout or t == 60:
+            sim.reset()
+    assert _Checked.substeps > 100
+
+
+def test_orca_velocities_without_out_are_the_orca_rows() -> None:
+    cfg = get_scenario("env-2").config.people
+    rng = np.random.default_rng(0)
+    pos = rng.uniform(1, 6, (12, 2))
+    orca_idx = np.array([0, 3, 4, 9])
+    a = OrcaCrowd(pos, np.full(12, 1.3), orca_idx, 0.3, cfg, 0.25, 0.3)
+    b = OrcaCrowd(pos, np.full(12, 1.3), orca_idx, 0.3, cfg, 0.25, 0.3)
+    vel = np.zeros((12, 2))
+    for k in range(6):
+        v_pref = rng.uniform(-1, 1, (12, 2))
+        robot = ((3.0 + 0.1 * k, 3.0), (0.2, 0.0))
+        out = np.full((12, 2), 7.0)
+        got = a.velocities(pos, vel, v_pref, orca_idx, robot)
+        b.velocities(pos, vel, v_pref, orca_idx, robot, out)
+        np.testing.assert_array_equal(got, out[orca_idx])
+        rest = np.setdiff1d(np.arange(12), orca_idx)
+        assert (out[rest] == 7.0).all()  # only the ORCA rows are written
+        vel = np.zeros((12, 2))
+        vel[orca_idx] = got
+        pos = pos + 0.25 * vel
+
+
+def _every_sample(lidar: Lidar, grid: GridMap, origin: np.ndarray) -> np.ndarray:
+    rows, cols = grid.cells.shape
+    pts = origin + lidar.dirs[:, None, :] * lidar.radii[None, :, None]
+    c = np.floor(pts[..., 0] / grid.resolution_m).astype(int)
+    r = np.floor(pts[..., 1] / grid.resolution_m).astype(int)
+    out = (c < 0) | (r < 0) | (c >= cols) | (r >= rows)
+    hit = out | grid.occupied[np.clip(r, 0, rows - 1), np.clip(c, 0, cols - 1)]
+    step = lidar.radii[1] - lidar.radii[0]
+    ref = np.where(hit.any(1), lidar.radii[hit.argmax(1)] - step / 2, lidar.cfg.range_m)
+    return np.minimum(ref, lidar.cfg.range_m)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_lidar_skip_table_matches_testing_every_sample(seed: int) -> None:
+    """Walls along the axes (rays graze them), specks, a boundary ring; origins anywhere,
+    on cell edges and corners included."""
+    rng = np.random.default_rng(seed)
+    res = (0.1, 0.25, 1.0, 0.3)[seed]
+    rows, cols = 50, 70
+    cells = np.zeros((rows, cols), dtype=np.int8)
+    cells[0, :] = cells[-1, :] = cells[:, 0] = cells[:, -1] = BOUNDARY
+    cells[rng.random(cells.shape) < 0.01] = STATIC
+    for _ in range(6):
+        r, c = int(rng.integers(rows)), int(rng.integers(cols))
+        cells[r, c : c + int(rng.integers(3, 30))] = WALL
+        cells[r : r + int(rng.integers(3, 30)), c] = WALL
+    g = GridMap(cells, res)
+    lidar = Lidar(LidarConfig(n_beams=360, range_m=float(rng.uniform(2, 12))), g)
+    origins = np.concatenate(
+        [
+            rng.uniform(-0.5, [cols * res + 0.5, rows * res + 0.5], (30, 2)),
+            rng.integers(0, [cols, rows], (15, 2)) * res,  # cell corners
+            (rng.integers(0, [cols, rows], (15, 2)) + 0.5) * res,  # cell centres
+        ]
+    )
+    for o in origins:
+        np.testing.assert_array_equal(lidar.grid_ranges(o), _every_sample(lidar, g, o))
+
+
+def test_lidar_skip_table_is_at_least_one_and_zero_free_nowhere() -> None:
+    g = GridMap(np.zeros((5, 7), dtype=np.int8), 0.1)
+    lidar = Lidar(LidarConfig(n_beams=8, range_m=1.0), g)
+    assert lidar._clear.dtype == np.int16 and (lidar._clear >= 1).all()
+    # Cell (2, 3) of an empty 5 x 7 grid is 0.2 m, square to square, from the ring of
+    # occupied cells around it: samples up to 3 steps (0.15 m) ahead are free, the 4th is
+    # the next to test. A cell beside the ring may be next to an obstacle: 1.
+    assert lidar._clear[2, 3] == 4 and lidar._clear[0, 3] == 1
+
+
+def _settle_both(
+    free: np.ndarray, cost: np.ndarray, dest: int
+) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """flow_field's settling through the heap and through the buckets on the same input."""
+    rows, cols = free.shape
+    rcols = cols + 2
+    ring = np.zeros((rows + 2, rcols), dtype=bool)
+    ring[1:-1, 1:-1] = free
+    ring = ring.ravel()
+    to_cell = _OFFS[:, 0] * cols + _OFFS[:, 1]
+    to_ring = _OFFS[:, 0] * rcols + _OFFS[:, 1]
+    side_r = _OFFS[:, 0] * rcols
+    side_c = _OFFS[:, 1].copy()
+    lo, hi = cost[free].min(), cost[free].max()
+    width = 0.25 * (_STEP.min() * 0.5 * (lo + lo))
+    n_buckets = int((_STEP.max() * 0.5 * (hi + hi)) / width) + 3
+    out = []
+    for heap in (True, False):
+        dist = np.full(rows * cols, np.inf)
+        dist[dest] = 0.0
+        done = np.zeros(rows * cols, dtype=bool)
+        nxt = np.arange(rows * cols)
+        args = (dist, done, nxt, ring, cost.ravel(), to_cell, to_ring, side_r, side_c, _STEP)
+        if heap:
+            kernels._settle_heap(*args, dest, cols, rcols)
+        else:
+            kernels._settle_buckets(*args, dest, cols, rcols, width, n_buckets)
+        out.append((dist, nxt))
+    return out[0], out[1]
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_flow_field_buckets_give_the_heap_result(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    rows, cols = int(rng.integers(5, 60)), int(rng.integers(5, 60))
+    free = rng.random((rows, cols)) > rng.uniform(0.0, 0.4)
+    cost = (
+        np.ones((rows, cols)),
+        1.0 + rng.integers(0, 3, (rows, cols)) / 2,  # many ties
+        1.0 + 0.5 * rng.random((rows, cols)),  # the noisy-A* costs
+        rng.uniform(0.2, 3.0, (rows, cols)),
+    )[seed % 4]
+    dest_rc = (int(rng.integers(rows)), int(rng.integers(cols)))
+    free[dest_rc] = True
+    dest = dest_rc[0] * cols + dest_rc[1]
+    (hd, hn), (bd, bn) = _settle_both(free, cost, dest)
+    assert hd.tobytes() == bd.tobytes() and hn.tobytes() == bn.tobytes()
+    field = FlowField(free, dest_rc, cost)
+    assert field.dist.ravel().tobytes() == bd.tobytes()
+    assert field.next_flat.tobytes() == bn.tobytes()
+
+
+def test_flow_field_with_costs_far_apart_takes_the_heap() -> None:
+    """Costs 10^4 apart would need too many buckets: the heap's answer is the fixpoint."""
+    rng = np.random.default_rng(5)
+    rows, cols = 20, 25
+    free = rng.random((rows, cols)) > 0.15
+    cost = 10.0 ** rng.uniform(-2, 2, (rows, cols))
+    free[3, 4] = True
+    field = FlowField(free, (3, 4), cost)
+    for r, c in zip(*np.nonzero(field.reachable), strict=True):
+        if (r, c) == (3, 4):
+            continue
+        best = math.inf
+        for (dr, dc), step in zip(_OFFS, _STEP, strict=True):
+            nr, nc = r + dr, c + dc
+            if not (0 <= nr < rows and 0 <= nc < cols and free[nr, nc]):
+                continue
+            if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                continue
+            best = min(best, field.dist[nr, nc] + step * 0.5 * (cost[r, c] + cost[nr, nc]))
+        assert field.dist[r, c] == best
+
+
+@pytest.mark.parametrize(
+    "weights", [(1, 1, 1), (0, 0, 1), (1, 0, 0), (0, 1, 1), (3, 1, 2), (0.2, 0.5, 0.3)]
+)
+def test_model_choice_draws_as_rng_choice(weights: tuple[float, float, float]) -> None:
+    """One uniform double placed in numpy's cumulative distribution: the same models and the
+    same generator state as ``rng.choice(3, p=...)``."""
+    sim = Simulator(get_scenario("cog-simple").config, seed=0)
+    crowd = sim.crowd
+    crowd.cfg = replace(
+        crowd.cfg, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
+    )
+    crowd._model_cdf = None
+    crowd.rng = np.random.default_rng(7)
+    ref = np.random.default_rng(7)
+    w = np.array(weights, float)
+    for _ in range(3000):
+        assert crowd._choose_model() == int(ref.choice(3, p=w / w.sum()))
+    assert crowd.rng.bit_generator.state == ref.bit_generator.state
+
+
+def test_goal_distances_follow_a_robot_moved_between_steps() -> None:
+    sim = Simulator(get_scenario("env-1").config, seed=2)
+    sim.step(0)
+    moved = sim.grid.center_of(*np.nonzero(sim._world.path_mask))[7]
+    sim.agent_xy = moved.copy()
+    info = sim.step(8)  # stay
+    assert info.prev_dist_to_goal_m == float(np.hypot(*(sim.goal_xy - moved)))
+    assert info.prev_geo_dist_to_goal_m == sim.goal_path.geodesic_m(moved)
+    assert info.dist_to_goal_m == info.prev_dist_to_goal_m
+
+
+def test_first_blocked_is_kind_at_point_along_the_move() -> None:
+    rng = np.random.default_rng(1)
+    cells = rng.choice(np.array([FREE, FREE, FREE, WALL, STATIC], dtype=np.int8), (30, 40))
+    g = GridMap(cells, 0.1)
+    for _ in range(500):
+        x, y = rng.uniform(-0.3, [4.3, 3.3])
+        dx, dy = int(rng.integers(-1, 2)), int(rng.integers(-1, 2))
+        n = int(rng.integers(1, 7))
+        want = FREE
+        for k in range(1, n + 1):
+            kind = g.kind_at_point(x + dx * (k * 0.1), y + dy * (k * 0.1))
+            if kind != FREE:
+                want = kind
+                break
+        assert g.first_blocked(x, y, dx, dy, n) == want
+
+
+def test_one_free_region_is_the_label_count() -> None:
+    rng = np.random.default_rng(2)
+    eight = np.ones((3, 3), dtype=bool)
+    for _ in range(300):
+        cells = (rng.random((12, 15)) < rng.uniform(0.1, 0.5)).astype(np.int8) * STATIC
+        s = int(rng.integers(1, 4))
+        r, c = int(rng.integers(0, 12 - s + 1)), int(rng.integers(0, 15 - s + 1))
+        trial = cells.copy()
+        trial[r : r + s, c : c + s] = STATIC
+        _, n = ndimage.label(trial == FREE, structure=eight)
+        want = bool((cells[r : r + s, c : c + s] == FREE).all() and n == 1)
+        assert kernels.one_free_region(cells, r, c, s, FREE) == want
+
+
+def test_nearest_squares_is_the_numpy_construction() -> None:
+    rng = np.random.default_rng(3)
+    cells = (rng.random((17, 23)) < 0.1).astype(np.int8)
+    g = GridMap(cells, 0.25)
+    _, idx = ndimage.distance_transform_edt(cells == FREE, return_indices=True)
+    neigh = np.array([(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1)])
+    rr, cc = np.mgrid[0:17, 0:23]
+    nr = np.clip(rr[..., None] + neigh[:, 0], 0, 16)
+    nc = np.clip(cc[..., None] + neigh[:, 1], 0, 22)
+    want = np.stack([idx[1][nr, nc] * 0.25, idx[0][nr, nc] * 0.25], axis=-1).reshape(-1, 9, 2)
+    assert g.nearest_squares.tobytes() == want.tobytes()
+
+
+def test_standing_people_move_as_with_zero_velocity() -> None:
+    g = GridMap(np.zeros((30, 30), dtype=np.int8), 0.1)
+    rng = np.random.default_rng(4)
+    pos = rng.uniform(0.5, 2.5, (9, 2))
+    vel = rng.uniform(-1, 1, (9, 2))
+    standing = rng.random(9) < 0.5
+    zeroed = vel.copy()
+    zeroed[standing] = 0.0
+    wd, wu = np.full(9, np.inf), np.zeros((9, 2))
+    want = kernels.move_people(pos, zeroed, 0.25, 0.3, g.nearest_squares, 0.1, 30, 30, wd, wu)
+    new, v = np.empty_like(pos), np.empty_like(pos)
+    wd2, wu2 = np.full(9, np.inf), np.zeros((9, 2))
+    kernels.move_people_into(
+        pos, vel, standing, 0.25, 0.3, g.nearest_squares, 0.1, 30, 30, wd2, wu2, new, v
+    )
+    assert new.tobytes() == want[0].tobytes() and v.tobytes() == want[1].tobytes()
+    assert wd2.tobytes() == wd.tobytes() and wu2.tobytes() == wu.tobytes()

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The speed benchmarks of docs/PERFORMANCE.md's table at another commit, for a before/after pair
+# measured in one session (the machine's speed drifts between sessions; ratios much less).
+#
+# Usage (repository root, after make setup): bash docs/bench/bench_at.sh REV OUTDIR
+# e.g. bash docs/bench/bench_at.sh c4edc0c docs/bench/c4edc0c
+#
+# Exports REV (git archive) with its own numba cache and runs that commit's
+#   sango bench sim --scenario cog-complex --ceiling
+#   sango bench train --scenario cog-complex --rounds 3
+#   sango bench train --scenario env-1,env-2,env-3 --policy <shipped model> --rounds 3
+# writing sim-cog-complex.json, train-cog-complex.json and train-mix-shipped.json in OUTDIR.
+set -euo pipefail
+REV="${1:?revision}"
+OUT="$(realpath -m "${2:?output directory}")"
+PY="$(pwd)/.venv/bin/python"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+git archive "$REV" | tar -x -C "$WORK"
+mkdir -p "$OUT"
+run() {
+  (cd "$WORK" && PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
+    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
+    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
+}
+run bench sim --scenario cog-complex --steps 200 > /dev/null  # compile every kernel first
+run bench sim --scenario cog-complex --ceiling --json "$OUT/sim-cog-complex.json"
+run bench train --scenario cog-complex --rounds 3 --json "$OUT/train-cog-complex.json"
+run bench train --scenario env-1,env-2,env-3 \
+  --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 \
+  --json "$OUT/train-mix-shipped.json"

@@ -9,7 +9,9 @@
 #   sango bench sim --scenario cog-complex --ceiling
 #   sango bench train --scenario cog-complex --rounds 3
 #   sango bench train --scenario env-1,env-2,env-3 --policy <shipped model> --rounds 3
-# writing sim-cog-complex.json, train-cog-complex.json and train-mix-shipped.json in OUTDIR.
+#   docs/bench/step_breakdown.py env-1,env-2,env-3 4000 --policy <shipped model>
+# writing sim-cog-complex.json, train-cog-complex.json, train-mix-shipped.json and
+# step-breakdown-mix-shipped.txt in OUTDIR.
 set -euo pipefail
 REV="${1:?revision}"
 OUT="$(realpath -m "${2:?output directory}")"
@@ -18,9 +20,12 @@ WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 git archive "$REV" | tar -x -C "$WORK"
 mkdir -p "$OUT"
-run() {
-  (cd "$WORK" && PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
-    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
+env_of() {
+  PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
+    NUMBA_CACHE_DIR="$WORK/numba_cache" "$@"
+}
+run() {  # that commit's sango CLI
+  (cd "$WORK" && env_of "$PY" -c \
     "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
 }
 run bench sim --scenario cog-complex --steps 200 > /dev/null  # compile every kernel first
@@ -29,3 +34,6 @@ run bench train --scenario cog-complex --rounds 3 --json "$OUT/train-cog-complex
 run bench train --scenario env-1,env-2,env-3 \
   --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 \
   --json "$OUT/train-mix-shipped.json"
+(cd "$WORK" && env_of "$PY" docs/bench/step_breakdown.py env-1,env-2,env-3 4000 \
+  --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip) \
+  > "$OUT/step-breakdown-mix-shipped.txt"

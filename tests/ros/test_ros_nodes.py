@@ -28,6 +28,7 @@ from sango_msgs_py.qos import profile_for
 from sango_msgs_py.scan import scan_to_msg
 from sango_tools.ros_graph import (
     RosGraph,
+    RosGraphError,
     grouping_node,
     installed_executable,
     policy_node,
@@ -172,6 +173,9 @@ def test_a_policy_alone_says_which_inputs_it_waits_for(graph: RosGraph) -> None:
     assert f"inputs stale (last complete step: none yet): waiting for {none}: publishing STAY" in (
         graph.log_text("policy_node")
     )
+    # A wait that times out says what the nodes last wrote: the clue to why it never ended.
+    with pytest.raises(RosGraphError, match=r"(?s)for nothing\npolicy_node's log ends:.*stale"):
+        graph.wait_for(lambda: False, 0.3, "nothing")
 
 
 def test_killed_policy_sim_keeps_stepping_agent_stands_restart_moves(graph: RosGraph) -> None:

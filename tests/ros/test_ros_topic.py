@@ -127,19 +127,25 @@ class _FakeGraph:
 
 
 @pytest.mark.parametrize(
-    "schedule, settle_s, bound_s, want, lo, hi",
+    "schedule, settle_s, announce_s, bound_s, want, lo, hi",
     [
         # topics trickling in 0.6 s apart are all waited for; then one settle interval
-        ([(0.3, "/a"), (0.9, "/b"), (1.5, "/c")], 1.0, 10.0, ["/a", "/b", "/c"], 2.4, 4.5),
+        ([(0.3, "/a"), (0.9, "/b"), (1.5, "/c")], 1.0, 0.0, 10.0, ["/a", "/b", "/c"], 2.4, 4.5),
+        # a node heard only at its next announcement, 2.9 s after the first: a quiet time
+        # of 1.5 s alone would have returned without it; the announcement floor waits
+        ([(0.1, "/a"), (2.9, "/late")], 1.5, 3.5, 10.0, ["/a", "/late"], 4.3, 6.0),
+        # a graph complete at once still listens for the whole announcement period
+        ([(0.1, "/a")], 1.0, 3.0, 10.0, ["/a"], 2.9, 4.5),
         # an empty domain waits the whole bound
-        ([], 0.5, 1.5, [], 1.4, 3.0),
+        ([], 0.5, 0.0, 1.5, [], 1.4, 3.0),
         # the bound wins over a graph that keeps growing
-        ([(0.2 * k, f"/t{k:02d}") for k in range(1, 40)], 1.0, 2.0, None, 1.9, 3.5),
+        ([(0.2 * k, f"/t{k:02d}") for k in range(1, 40)], 1.0, 0.0, 2.0, None, 1.9, 3.5),
     ],
 )
 def test_discover_returns_once_the_graph_settles(
     schedule: list[tuple[float, str]],
     settle_s: float,
+    announce_s: float,
     bound_s: float,
     want: list[str] | None,
     lo: float,
@@ -147,7 +153,7 @@ def test_discover_returns_once_the_graph_settles(
 ) -> None:
     fake: Any = _FakeGraph(schedule)
     t0 = time.monotonic()
-    topics = _discover(fake, fake, bound_s, settle_s)
+    topics = _discover(fake, fake, bound_s, settle_s, announce_s)
     took = time.monotonic() - t0
     got = [n for n, _ in topics if n != "/rosout"]
     if want is not None:

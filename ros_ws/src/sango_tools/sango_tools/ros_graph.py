@@ -410,8 +410,19 @@ class RosGraph:
             if check_alive:
                 self.check_alive()
             if time.monotonic() > deadline:
-                raise RosGraphError(f"timed out after {timeout_s:g} s waiting for {what}")
+                raise RosGraphError(
+                    f"timed out after {timeout_s:g} s waiting for {what}{self._last_words()}"
+                )
             self.spin_once(0.05)
+
+    def _last_words(self, lines: int = 3) -> str:
+        """The last lines each started node wrote, for a timeout's message (what the nodes
+        saw is what explains a wait that never ended)."""
+        parts = []
+        for name in self.procs:
+            tail = self.log_text(name).strip().splitlines()[-lines:]
+            parts.append(f"\n{name}'s log ends:" + "".join(f"\n  {t}" for t in tail))
+        return "".join(parts)
 
     def has_endpoint(self, node: str, topic: str, kind: str) -> bool:
         full = topic if topic.startswith("/") else "/" + topic

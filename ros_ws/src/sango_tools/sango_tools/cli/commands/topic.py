@@ -21,10 +21,15 @@ from typing import Any
 
 DISCOVERY_S = 10.0
 """Upper bound of ``list``'s discovery (it returns as soon as the graph has settled)."""
-SETTLE_S = 2.0
-"""``list`` returns once no topic or node has appeared for this long (after the first one).
-On a loaded machine one node's topics can show up 1-2.5 s after the others' (a participant
-that missed the first discovery burst waits for the next announcement), so 1 s misses some."""
+SETTLE_S = 1.5
+"""``list`` returns once no topic or node has appeared for this long (and not before
+``ANNOUNCE_S``): one participant's endpoints arrive within ~0.5 s of each other."""
+ANNOUNCE_S = 3.5
+"""``list`` listens at least this long. A participant that missed this one's first
+announcements is only heard at its next periodic announcement, and Fast DDS announces every
+3 s by default (``leaseDuration_announcementperiod``). Measured here, with and without both
+cores busy: whole nodes showed up 2.4-3.4 s after the first ones, so a quiet time counted
+from the last arrival (2 s used to be the rule) missed a node now and then."""
 PUBLISHER_WAIT_S = 5.0
 OWN_TOPICS = ("/parameter_events", "/rosout")  # every node has them, this one too
 
@@ -50,7 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "--settle-s",
         type=float,
         default=SETTLE_S,
-        help="return once no topic or node has appeared for this long (default %(default)s s)",
+        help="return once no topic or node has appeared for this long, and not before "
+        f"{ANNOUNCE_S:g} s (one DDS announcement period; default %(default)s s)",
     )
     ls.set_defaults(run=run_list)
     echo = tsub.add_parser("echo", parents=[common], help="print a topic's messages")
@@ -110,12 +116,16 @@ def _spin_for(ex: Any, seconds: float) -> None:
 
 
 def _discover(
-    node: Any, ex: Any, bound_s: float, settle_s: float = SETTLE_S
+    node: Any,
+    ex: Any,
+    bound_s: float,
+    settle_s: float = SETTLE_S,
+    announce_s: float = ANNOUNCE_S,
 ) -> list[tuple[str, list[str]]]:
     """The graph's topics once discovery has settled: polled every 0.1 s and returned when
-    no topic or node has appeared for ``settle_s`` since another node's first topic did, or
-    at ``bound_s`` at the latest. Discovery trickles in (one participant, then its endpoints,
-    seconds apart on a loaded machine), so a fixed wait either wastes time or misses topics."""
+    another node's topics have been seen, at least ``announce_s`` has passed (one full
+    announcement period of every participant) and nothing has appeared for ``settle_s``;
+    or at ``bound_s`` at the latest. A fixed wait either wastes time or misses topics."""
     start = time.monotonic()
     seen: Any = None
     changed = start
@@ -127,7 +137,8 @@ def _discover(
         if state != seen:
             seen, changed = state, now
         foreign = any(name not in OWN_TOPICS for name, _ in topics)
-        if (foreign and now - changed >= settle_s) or now - start >= bound_s:
+        settled = now - start >= announce_s and now - changed >= settle_s
+        if (foreign and settled) or now - start >= bound_s:
             return topics
 
 

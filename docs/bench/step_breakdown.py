@@ -34,7 +34,7 @@ ROWS = [
     ("env step, all of it", None, None),
     ("simulator step", Simulator, "step"),
     ("  people", Crowd, "step"),
-    ("    ORCA (pyrvo)", OrcaCrowd, "velocities"),
+    ("    ORCA (RVO2 step)", OrcaCrowd, "velocities"),
     ("  LiDAR", Lidar, "scan_both"),
     ("episode start (reset)", SangoEnv, "begin"),
     ("  simulator reset", Simulator, "reset"),

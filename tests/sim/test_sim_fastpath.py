@@ -1,12 +1,11 @@
-"""The simulator's fast paths give what the plain computations give, bit for bit: ORCA with
-skipped pyrvo calls, the LiDAR's skip table, the flow field's bucket queue, the robot's
-cached goal distances, the crowd's one-draw model choice and the compiled grid helpers."""
+"""The simulator's fast paths give what the plain computations give, bit for bit: the LiDAR's
+skip table, the flow field's bucket queue, the robot's cached goal distances, the crowd's
+one-draw model choice and the compiled grid helpers (ORCA: tests/sim/test_sim_orca.py)."""
 
 from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
 
 import numpy as np
 import pytest
@@ -14,116 +13,11 @@ from scipy import ndimage
 
 from sango_sim import kernels
 from sango_sim.config import LidarConfig
-from sango_sim.pedestrians import crowd as crowd_module
-from sango_sim.pedestrians.orca import OrcaCrowd
 from sango_sim.planning.flow import _OFFS, _STEP, FlowField
 from sango_sim.scenarios import get_scenario
 from sango_sim.sensors import Lidar
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import BOUNDARY, FREE, STATIC, WALL, GridMap
-
-
-def _every_call(
-    orca: OrcaCrowd,
-    pos: np.ndarray,
-    vel: np.ndarray,
-    v_pref: np.ndarray,
-    orca_idx: np.ndarray,
-    robot: Any,
-) -> np.ndarray:
-    """One ORCA substep making every pyrvo call: each agent's position and velocity, each ORCA
-    person's preferred velocity, each ORCA person's result read back."""
-    sim = orca.sim
-    for i, (p, v) in enumerate(zip(pos.tolist(), vel.tolist(), strict=True)):
-        sim.set_agent_position(i, p)
-        sim.set_agent_velocity(i, v)
-    if orca.robot_id is not None and robot is not None:
-        sim.set_agent_position(orca.robot_id, robot[0])
-        sim.set_agent_velocity(orca.robot_id, robot[1])
-    for i, v in zip(orca_idx.tolist(), v_pref[orca_idx].tolist(), strict=True):
-        sim.set_agent_pref_velocity(i, v)
-    sim.do_step()
-    got = [sim.get_agent_velocity(i).to_tuple() for i in orca_idx.tolist()]
-    return np.array(got, dtype=float).reshape(-1, 2)
-
-
-class _Checked:
-    """The crowd's ORCA, run beside a twin that makes every call; they must agree."""
-
-    substeps = 0
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        self.fast = OrcaCrowd(*args, **kwargs)
-        self.plain = OrcaCrowd(*args, **kwargs)
-
-    def velocities(
-        self,
-        pos: np.ndarray,
-        vel: np.ndarray,
-        v_pref: np.ndarray,
-        orca_idx: np.ndarray,
-        robot: Any = None,
-        out: np.ndarray | None = None,
-    ) -> np.ndarray:
-        want = _every_call(self.plain, pos, vel, v_pref, orca_idx, robot)
-        got = self.fast.velocities(pos, vel, v_pref, orca_idx, robot, out)
-        rows = got[orca_idx] if out is not None else got
-        assert rows.tobytes() == want.tobytes()
-        _Checked.substeps += 1
-        return got
-
-
-@pytest.mark.parametrize(
-    "name, react, weights",
-    [
-        ("env-2", False, None),
-        ("env-1", True, None),
-        ("env-3", True, (0.0, 0.0, 1.0)),  # everyone ORCA: dense neighbourhoods
-        ("cog-medium", True, (1.0, 1.0, 2.0)),
-    ],
-)
-def test_orca_skipping_calls_changes_no_velocity(
-    monkeypatch: pytest.MonkeyPatch, name: str, react: bool, weights: Any
-) -> None:
-    cfg = get_scenario(name).config
-    people = replace(cfg.people, react_to_robot=react)
-    if weights is not None:
-        people = replace(
-            people, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
-        )
-    monkeypatch.setattr(crowd_module, "OrcaCrowd", _Checked)
-    _Checked.substeps = 0
-    sim = Simulator(replace(cfg, people=people), seed=3)
-    rng = np.random.default_rng(3)
-    for t in range(120):
-        if t % 25 == 24:
-            sim.crowd.step(cfg.dt_s)  # no robot given: RVO2 keeps the robot it holds
-        info = sim.step(int(rng.integers(9)))
-        if info.reached_goal or info.timeout or t == 60:
-            sim.reset()
-    assert _Checked.substeps > 100
-
-
-def test_orca_velocities_without_out_are_the_orca_rows() -> None:
-    cfg = get_scenario("env-2").config.people
-    rng = np.random.default_rng(0)
-    pos = rng.uniform(1, 6, (12, 2))
-    orca_idx = np.array([0, 3, 4, 9])
-    a = OrcaCrowd(pos, np.full(12, 1.3), orca_idx, 0.3, cfg, 0.25, 0.3)
-    b = OrcaCrowd(pos, np.full(12, 1.3), orca_idx, 0.3, cfg, 0.25, 0.3)
-    vel = np.zeros((12, 2))
-    for k in range(6):
-        v_pref = rng.uniform(-1, 1, (12, 2))
-        robot = ((3.0 + 0.1 * k, 3.0), (0.2, 0.0))
-        out = np.full((12, 2), 7.0)
-        got = a.velocities(pos, vel, v_pref, orca_idx, robot)
-        b.velocities(pos, vel, v_pref, orca_idx, robot, out)
-        np.testing.assert_array_equal(got, out[orca_idx])
-        rest = np.setdiff1d(np.arange(12), orca_idx)
-        assert (out[rest] == 7.0).all()  # only the ORCA rows are written
-        vel = np.zeros((12, 2))
-        vel[orca_idx] = got
-        pos = pos + 0.25 * vel
 
 
 def _every_sample(lidar: Lidar, grid: GridMap, origin: np.ndarray) -> np.ndarray:

@@ -15,6 +15,7 @@ import pytest
 
 from sango_sim import kernels
 from sango_sim.params import override
+from sango_sim.pedestrians import rvo2
 from sango_sim.scenarios import SCENARIOS, get_scenario
 from sango_sim.simulator import Simulator
 from sango_sim.warmup import kernel_stats, run_scenarios, signatures
@@ -41,7 +42,7 @@ def test_the_whole_stack_warmup_lists_every_module_with_cached_kernels() -> None
 
 def test_sim_warmup_reaches_every_simulator_kernel() -> None:
     run_scenarios()
-    after = signatures([kernels])
+    after = signatures([kernels, rvo2])
     # Kernels called only from other kernels (the _helpers) are compiled into their callers.
     public = [k for k in after if not k.rsplit(".", 1)[1].startswith("_")]
     assert public and all(after[k] >= 1 for k in public), after
@@ -50,7 +51,7 @@ def test_sim_warmup_reaches_every_simulator_kernel() -> None:
         sim = Simulator(cfg, seed=5)
         for k in range(12):
             sim.step(k % 9)
-    assert signatures([kernels]) == after
+    assert signatures([kernels, rvo2]) == after
 
 
 def test_whole_stack_warmup_covers_training_and_evaluation_paths() -> None:

@@ -21,6 +21,7 @@ from sango_sim.warmup import STEPS, timed_warmup
 
 KERNEL_MODULES = (
     "sango_sim.kernels",
+    "sango_sim.pedestrians.rvo2",
     "sango_grouping.kernels",
     "sango_grouping.dbscan",
     "sango_policy.metrics",

@@ -4,7 +4,7 @@
 # should be running: the machine has two cores and time here is noisy)
 set -euo pipefail
 B=docs/bench
-bash docs/bench/bench_at.sh c4edc0c "$B/c4edc0c"  # the end of the previous session, for before/after
+bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the previous session, for before/after
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
 .venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
@@ -14,6 +14,7 @@ M=sango_policy/sango_policy/models/mosang-eval-grouping.zip
 .venv/bin/python docs/bench/step_breakdown.py env-1,env-2,env-3 4000 --policy "$M" > "$B/step-breakdown-mix-shipped.txt"
 .venv/bin/python docs/bench/step_breakdown.py cog-complex 5000 > "$B/step-breakdown-cog-complex.txt"
 .venv/bin/python docs/bench/train_timeline.py 8192 3 > "$B/train-timeline.txt"
+.venv/bin/python docs/bench/forward_parts.py > "$B/forward-parts.txt"
 .venv/bin/python docs/bench/reset_cost.py 2454933 3 > "$B/reset-cost.txt"  # against the commit before the batched core
 .venv/bin/python docs/bench/cache_hits.py 20000 > "$B/cache-hits.txt"
 .venv/bin/python docs/bench/demo_speed.py predictive 6000 > "$B/demo-speed.txt"

@@ -43,7 +43,8 @@ class OrcaCrowd:
             float(np.max(max_speed, initial=1.0)),
         )
         st = self.state
-        self.ids = [st.add_agent(p) for p in pos.tolist()]
+        for p in pos.tolist():
+            st.add_agent(p)
         self.robot_id = None if robot_radius_m is None else st.add_agent((0.0, 0.0))
         st.freeze()
         n = len(pos)

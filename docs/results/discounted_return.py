@@ -1,9 +1,12 @@
-"""What PPO maximises: the discounted return of the shipped PPO agents and of the predictive
-planners on the same episodes, at several discounts.
+"""What PPO maximises: the discounted return of the paper-reward PPO agents and of the
+predictive planners on the same episodes, at several discounts.
 
 PPO optimises the return discounted by its gamma (0.97, the paper's), not the plain sum that
 `sango eval` reports. This script replays episodes seed 0..N-1 of each scenario with each
-agent and sums the reward (the paper's, as in training) discounted by each gamma.
+agent and sums the reward (the paper's, as those agents were trained on) discounted by each
+gamma. The agents are the models trained under the paper's reward (docs/results/paper/),
+which were the shipped ones when docs/RESULTS.md's table was made; the shipped models are now
+trained under the social objective (docs/SOCIAL.md).
 
 Usage: .venv/bin/python docs/results/discounted_return.py [EPISODES] [SCENARIO ...]
 (default 50 episodes on env-1 env-2 env-3); prints a Markdown table and writes
@@ -23,7 +26,13 @@ from sango_policy.world import SangoWorld
 from sango_sim.scenarios import get_scenario
 
 GAMMAS = (0.97, 0.99, 0.999, 1.0)
-AGENTS = ((None, True), (None, False), ("predictive", True), ("predictive", False))
+PAPER = "docs/results/paper"
+AGENTS = (
+    (f"{PAPER}/mosang-grouping.zip", True),
+    (f"{PAPER}/mosang-nogrouping.zip", False),
+    ("predictive", True),
+    ("predictive", False),
+)
 
 
 def discounted_returns(scenario: str, policy: str | None, grouping: bool, episodes: int) -> dict:

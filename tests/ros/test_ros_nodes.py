@@ -268,3 +268,15 @@ def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
     assert records[0]["outcome"] == "reset" and records[0]["seed"] == 7
     assert records[0]["steps"] >= 5 and records[0]["metrics"]["success_pct"] == 0.0
     assert not tap.moved_since(0)
+
+
+def test_log_text_reads_a_restarted_nodes_runs_in_order(tmp_path: Any) -> None:
+    g = RosGraph(log_dir=tmp_path)
+    for name, text in [
+        ("policy_node.log", "first run\n"),
+        ("policy_node-1.log", "second run\n"),
+        ("policy_node-2.log", "third run\n"),
+        ("policy_node_other.log", "another node\n"),
+    ]:
+        (tmp_path / name).write_text(text)
+    assert g.log_text("policy_node") == "first run\nsecond run\nthird run\n"

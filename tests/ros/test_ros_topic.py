@@ -134,6 +134,9 @@ class _FakeGraph:
         # a node heard only at its next announcement, 2.9 s after the first: a quiet time
         # of 1.5 s alone would have returned without it; the announcement floor waits
         ([(0.1, "/a"), (2.9, "/late")], 1.5, 3.5, 10.0, ["/a", "/late"], 4.3, 6.0),
+        # the floor counts from the first node's topics, not from the start: one heard at
+        # 0.3 s and one 3.4 s later are both listed
+        ([(0.3, "/a"), (3.7, "/late")], 1.5, 4.0, 10.0, ["/a", "/late"], 5.1, 7.0),
         # a graph complete at once still listens for the whole announcement period
         ([(0.1, "/a")], 1.0, 3.0, 10.0, ["/a"], 2.9, 4.5),
         # an empty domain waits the whole bound

@@ -306,9 +306,12 @@ class RosGraph:
         return proc
 
     def log_text(self, name: str) -> str:
-        """Everything a node wrote so far (all its runs)."""
-        parts = sorted(self.log_dir.glob(f"{name}*.log"))
-        return "".join(p.read_text(errors="replace") for p in parts)
+        """Everything a node wrote so far: all its runs, in the order they ran (``NAME.log``,
+        then ``NAME-1.log``, ``NAME-2.log``, ...; a plain sort would put ``-1`` first)."""
+        runs = [self.log_dir / f"{name}.log"]
+        while (nxt := self.log_dir / f"{name}-{len(runs)}.log").is_file():
+            runs.append(nxt)
+        return "".join(p.read_text(errors="replace") for p in runs if p.is_file())
 
     def stop_node(
         self, name: str, sig: int = signal.SIGINT, timeout_s: float = STOP_TIMEOUT_S

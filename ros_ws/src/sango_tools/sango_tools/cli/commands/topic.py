@@ -23,13 +23,14 @@ DISCOVERY_S = 10.0
 """Upper bound of ``list``'s discovery (it returns as soon as the graph has settled)."""
 SETTLE_S = 1.5
 """``list`` returns once no topic or node has appeared for this long (and not before
-``ANNOUNCE_S``): one participant's endpoints arrive within ~0.5 s of each other."""
-ANNOUNCE_S = 3.5
-"""``list`` listens at least this long. A participant that missed this one's first
-announcements is only heard at its next periodic announcement, and Fast DDS announces every
-3 s by default (``leaseDuration_announcementperiod``). Measured here, with and without both
-cores busy: whole nodes showed up 2.4-3.4 s after the first ones, so a quiet time counted
-from the last arrival (2 s used to be the rule) missed a node now and then."""
+``ANNOUNCE_S`` after the first one): one participant's endpoints arrive within ~0.5 s of each
+other."""
+ANNOUNCE_S = 4.0
+"""``list`` listens at least this long after another node's first topic. A participant that
+missed this one's first announcements is only heard at its next periodic announcement, and
+Fast DDS announces every 3 s by default (``leaseDuration_announcementperiod``). Measured here,
+with and without both cores busy: whole nodes showed up 2.4-3.4 s after the first ones, so a
+quiet time counted from the last arrival (2 s used to be the rule) missed a node now and then."""
 PUBLISHER_WAIT_S = 5.0
 OWN_TOPICS = ("/parameter_events", "/rosout")  # every node has them, this one too
 
@@ -56,7 +57,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         type=float,
         default=SETTLE_S,
         help="return once no topic or node has appeared for this long, and not before "
-        f"{ANNOUNCE_S:g} s (one DDS announcement period; default %(default)s s)",
+        f"{ANNOUNCE_S:g} s after the first node's topics (a DDS announcement period; "
+        "default %(default)s s)",
     )
     ls.set_defaults(run=run_list)
     echo = tsub.add_parser("echo", parents=[common], help="print a topic's messages")
@@ -122,13 +124,14 @@ def _discover(
     settle_s: float = SETTLE_S,
     announce_s: float = ANNOUNCE_S,
 ) -> list[tuple[str, list[str]]]:
-    """The graph's topics once discovery has settled: polled every 0.1 s and returned when
-    another node's topics have been seen, at least ``announce_s`` has passed (one full
-    announcement period of every participant) and nothing has appeared for ``settle_s``;
-    or at ``bound_s`` at the latest. A fixed wait either wastes time or misses topics."""
+    """The graph's topics once discovery has settled: polled every 0.1 s and returned once
+    ``announce_s`` has passed since another node's first topic was seen (a full announcement
+    period of every participant) and nothing has appeared for ``settle_s``; or at ``bound_s``
+    at the latest. A fixed wait either wastes time or misses topics."""
     start = time.monotonic()
     seen: Any = None
     changed = start
+    first: float | None = None  # when another node's first topic was seen
     while True:
         _spin_for(ex, 0.1)
         now = time.monotonic()
@@ -136,9 +139,10 @@ def _discover(
         state = (topics, sorted(node.get_node_names_and_namespaces()))
         if state != seen:
             seen, changed = state, now
-        foreign = any(name not in OWN_TOPICS for name, _ in topics)
-        settled = now - start >= announce_s and now - changed >= settle_s
-        if (foreign and settled) or now - start >= bound_s:
+        if first is None and any(name not in OWN_TOPICS for name, _ in topics):
+            first = now
+        settled = first is not None and now - first >= announce_s and now - changed >= settle_s
+        if settled or now - start >= bound_s:
             return topics
 
 

@@ -1,7 +1,7 @@
 """The compiled RVO2 step (sango_sim.pedestrians.rvo2) against RVO2 itself, through the pyrvo
-bindings: every velocity and position bit for bit, on random crowds that reach every branch
-(tree splits, full neighbour lists, overlapping agents, direction-only linear programs) and
-on the simulator's own crowds over whole episodes."""
+bindings: every velocity and position bit for bit, on random crowds (tree splits, full
+neighbour lists, overlapping agents, direction-only linear programs), on lattices (ties in
+distance), on parallel constraints, and on the simulator's own crowds over whole episodes."""
 
 from __future__ import annotations
 
@@ -88,6 +88,59 @@ def test_random_crowds_step_as_rvo2(seed: int) -> None:
                 sim.set_agent_velocity(i, v)
                 st.pos[i] = p
                 st.vel[i] = v
+        sim.do_step()
+        st.step()
+        assert _same_state(sim, st), f"step {t}"
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_ties_and_the_trees_kept_order_step_as_rvo2(seed: int) -> None:
+    """People on a lattice are at many exactly equal distances: which of two equally near
+    neighbours comes first depends on the tree's visiting order, which depends on the agent
+    order the previous build left. Shuffled onto the lattice every step, with few neighbours
+    each, any other order shows."""
+    rng = np.random.default_rng(100 + seed)
+    lattice = np.array([(x, y) for x in range(7) for y in range(7)], dtype=float)
+    n = len(lattice)
+    sim, st = _pair(lattice, np.full(n, 1.5), np.zeros(n, bool), 1.6, 3, 2.0, 0.3, 0.25)
+    for t in range(30):
+        for i, p in enumerate(lattice[rng.permutation(n)].tolist()):
+            v = tuple(rng.uniform(-1.0, 1.0, 2).tolist())
+            sim.set_agent_position(i, p)
+            sim.set_agent_velocity(i, v)
+            sim.set_agent_pref_velocity(i, v)
+            st.pos[i], st.vel[i], st.pref[i] = p, v, v
+        sim.do_step()
+        st.step()
+        assert _same_state(sim, st), f"step {t}"
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_parallel_half_planes_step_as_rvo2(seed: int) -> None:
+    """Constraints that are parallel: an agent between two neighbours mirrored about it (its
+    half-planes face each other), and pairs of neighbours on one spot (the same half-plane
+    twice), in crowds dense enough that linear program 3 runs."""
+    rng = np.random.default_rng(200 + seed)
+    rows = []
+    for _ in range(6):
+        c = rng.uniform(0.0, 8.0, 2)
+        d = rng.uniform(0.35, 0.9) * np.array([1.0, 0.0])
+        rows += [c, c + d, c - d, c + 0.1 * d[::-1], c + 0.1 * d[::-1]]
+    # A knot: people on two spots inside each other's radius, ringed by more at arm's length;
+    # no velocity satisfies every half-plane, so linear program 3 runs over repeated ones.
+    knot = rng.uniform(10.0, 12.0, 2)
+    rows += [knot] * 3 + [knot + np.array([0.2, 0.0])] * 3
+    rows += [knot + 0.45 * np.array([np.cos(a), np.sin(a)]) for a in np.linspace(0, 6.0, 8)]
+    pos = np.array(rows)
+    n = len(pos)
+    sim, st = _pair(pos, np.full(n, 1.2), np.zeros(n, bool), 3.0, 10, 2.0, 0.3, 0.25)
+    for i in range(n):
+        v = (0.0, 0.8) if i % 5 == 0 else tuple(rng.uniform(-1.0, 1.0, 2).tolist())
+        sim.set_agent_pref_velocity(i, v)
+        sim.set_agent_velocity(i, v)
+        st.pref[i] = v
+        st.vel[i] = v
+    for t in range(40):
         sim.do_step()
         st.step()
         assert _same_state(sim, st), f"step {t}"
@@ -235,3 +288,16 @@ def test_orca_velocities_without_out_are_the_orca_rows() -> None:
         vel = np.zeros((12, 2))
         vel[orca_idx] = got
         pos = pos + 0.25 * vel
+
+
+def test_wrong_shapes_are_refused_before_the_compiled_step() -> None:
+    cfg = get_scenario("env-2").config.people
+    pos = np.zeros((5, 2))
+    orca = OrcaCrowd(pos, np.ones(5), np.array([0, 2]), 0.3, cfg, 0.25, 0.3)
+    v = np.zeros((5, 2))
+    with pytest.raises(ValueError, match="5 people"):
+        orca.velocities(np.zeros((6, 2)), v, v, np.array([0, 2]))
+    with pytest.raises(ValueError, match="one row per person"):
+        orca.velocities(pos, v, v, np.array([0, 2]), out=np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="outside"):
+        orca.velocities(pos, v, v, np.array([0, 5]))

@@ -6,6 +6,7 @@ set -euo pipefail
 B=docs/bench
 bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the previous session, for before/after
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
+bash docs/bench/sim_rounds.sh 22b3391 3 > "$B/sim-cog-complex-rounds.json"
 .venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
 .venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"

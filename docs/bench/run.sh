@@ -25,3 +25,4 @@ bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  #
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
 .venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash
+(.venv/bin/python docs/bench/discovery_times.py 4 && .venv/bin/python docs/bench/discovery_times.py 4 --load) > "$B/discovery-times.txt"

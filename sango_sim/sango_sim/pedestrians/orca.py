@@ -77,14 +77,13 @@ class OrcaCrowd:
         else:
             mode, rob = 2, np.array([robot[0][0], robot[0][1], robot[1][0], robot[1][1]], float)
         st = self.state
-        # The compiled step indexes without bounds checks: wrong shapes must not reach it.
+        # The compiled step indexes without bounds checks: wrong shapes must not reach it
+        # (it checks orca_idx itself, without a Python-level pass over it each substep).
         n = len(st.pos) - (self.robot_id is not None)
         if pos.shape != (n, 2) or vel.shape != (n, 2) or v_pref.shape != (n, 2):
             raise ValueError(f"ORCA: positions, velocities and preferred ones of {n} people")
         if out is not None and out.shape != (n, 2):
             raise ValueError(f"ORCA: out must have one row per person ({n})")
-        if len(orca_idx) and not (orca_idx.min() >= 0 and orca_idx.max() < n):
-            raise ValueError("ORCA: orca_idx outside the people")
         into = np.empty((n, 2)) if out is None else out
         rvo2.people_step(
             pos, vel, v_pref, orca_idx, rob, mode, st.pos, st.vel, st.pref, st.max_speed,

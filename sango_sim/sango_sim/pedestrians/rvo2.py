@@ -429,6 +429,9 @@ def people_step(
     ``robot_mode`` is 2 and left as held when 1, each ORCA person's preferred velocity set;
     a step; each ORCA person's new velocity into its row of ``out``."""
     n = people_pos.shape[0]
+    for r in range(orca_idx.shape[0]):
+        if not 0 <= orca_idx[r] < n:
+            raise ValueError("ORCA: orca_idx outside the people")
     for j in range(n):
         pos[j, 0] = np.float32(people_pos[j, 0])
         pos[j, 1] = np.float32(people_pos[j, 1])

@@ -28,9 +28,10 @@ other."""
 ANNOUNCE_S = 4.0
 """``list`` listens at least this long after another node's first topic. A participant that
 missed this one's first announcements is only heard at its next periodic announcement, and
-Fast DDS announces every 3 s by default (``leaseDuration_announcementperiod``). Measured here,
-with and without both cores busy: whole nodes showed up 2.4-3.4 s after the first ones, so a
-quiet time counted from the last arrival (2 s used to be the rule) missed a node now and then."""
+Fast DDS announces every 3 s by default (``leaseDuration_announcementperiod``). Measured with
+docs/bench/discovery_times.py (docs/bench/discovery-times.txt), idle and with both cores busy:
+a new participant saw the last node up to 2.9-3.0 s after it started, so a quiet time counted
+from the last arrival (2 s used to be the rule) missed a node now and then."""
 PUBLISHER_WAIT_S = 5.0
 OWN_TOPICS = ("/parameter_events", "/rosout")  # every node has them, this one too
 

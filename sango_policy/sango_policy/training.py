@@ -1,8 +1,9 @@
 """PPO training (Stable-Baselines3, MultiInputPolicy) with CSV episode logs and checkpoints.
 
 Paper hyperparameters: learning rate 0.0006, gamma 0.97. The rest are documented in
-:class:`TrainConfig`. ``torch.set_num_threads(1)``: on this 2-core machine SB3 PPO is ~10x
-faster with one thread than with two.
+:class:`TrainConfig`. torch runs as :func:`agents.ppo.configure_torch` sets it: one thread (on
+this 2-core machine SB3 PPO is ~10x faster with one thread than with two) and no argument
+validation in ``torch.distributions`` (the same numbers, less time).
 """
 
 from __future__ import annotations
@@ -241,6 +242,9 @@ def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None
     and the training benchmark both use."""
     from stable_baselines3 import PPO
 
+    from .agents.ppo import configure_torch
+
+    configure_torch()
     return PPO(
         "MultiInputPolicy",
         venv,
@@ -284,12 +288,13 @@ def train(
     ``cfg.normalize_reward``, the checkpoints and the final model also record the reward
     normaliser's state (:data:`NORMALIZER_ENTRY`), which a resumed run restores. Checkpoints are
     loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
-    import torch
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from .agents.ppo import configure_torch
+
     t_start = time.perf_counter()
-    torch.set_num_threads(1)
+    configure_torch()
     cfg = cfg or TrainConfig()
     out.mkdir(parents=True, exist_ok=True)
     if resume is not None and (resume / "run.json").is_file():

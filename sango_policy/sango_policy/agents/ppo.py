@@ -25,6 +25,19 @@ from ..errors import PolicyError
 from ..observation import ObservationConfig, observation_space
 
 
+def configure_torch() -> None:
+    """torch as training and inference here run it: one thread (two ran SB3 PPO ~10x slower on
+    a 2-core machine), and no argument validation in ``torch.distributions``. SB3's policy
+    builds a ``Categorical`` for every forward pass and minibatch, and the validation (checking
+    the logits and each action against the distribution's constraints) only raises on bad
+    input; it never changes a number. Off, one rollout forward call on 4 observations costs
+    about 0.8x as much (``docs/bench/forward_parts.py``). Both settings are process-wide."""
+    import torch
+
+    torch.set_num_threads(1)
+    torch.distributions.Distribution.set_default_validate_args(False)
+
+
 def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
     """Load a PPO zip (:func:`load_ppo`: nothing in it is unpickled) and check its observation
     space matches ``expected``; errors name both."""
@@ -55,10 +68,9 @@ def load_ppo(path: str | Path, env: Any = None) -> Any:
     that cannot be rebuilt is a PolicyError naming the file and the entry, raised before SB3
     reads the file. The file is read once: SB3 loads the very bytes that were checked. The
     tensors (``*.pth``) are read by SB3 with ``torch.load(..., weights_only=True)``."""
-    import torch
     from stable_baselines3 import PPO
 
-    torch.set_num_threads(1)
+    configure_torch()
     p = Path(path)
     if not p.is_file():
         raise PolicyError(f"{p}: model file not found")

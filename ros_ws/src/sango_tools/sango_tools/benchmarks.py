@@ -124,12 +124,9 @@ class _Learner:
         """``weights_from``: a loaded PPO whose policy weights the learner starts from (so its
         episodes are a trained agent's, as in training after the warm start); ``shard``: the
         VecEnv of one process's envs (default SB3's DummyVecEnv; training's is SangoVecEnv)."""
-        import torch
-
         from sango_policy.training import TrainConfig, make_ppo
         from sango_policy.vec_env import sharded_vec_env
 
-        torch.set_num_threads(1)
         c = TrainConfig()
         self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard)
         try:

@@ -6,7 +6,7 @@ set -euo pipefail
 B=docs/bench
 bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the previous session, for before/after
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
-bash docs/bench/sim_rounds.sh 22b3391 3 > "$B/sim-cog-complex-rounds.json"
+bash docs/bench/rounds.sh 22b3391 3 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds.json"
 .venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
 .venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"
@@ -16,12 +16,17 @@ M=sango_policy/sango_policy/models/mosang-eval-grouping.zip
 .venv/bin/python docs/bench/step_breakdown.py cog-complex 5000 > "$B/step-breakdown-cog-complex.txt"
 .venv/bin/python docs/bench/train_timeline.py 8192 3 > "$B/train-timeline.txt"
 .venv/bin/python docs/bench/forward_parts.py > "$B/forward-parts.txt"
+bash docs/bench/rounds.sh e060194 5 train --scenario env-1,env-2,env-3 --policy "$M" --rounds 1 > "$B/train-mix-shipped-rounds.json"  # against the third session's end
+bash docs/bench/rounds.sh e060194 5 train --scenario cog-complex --rounds 1 > "$B/train-cog-complex-rounds.json"
+.venv/bin/python docs/bench/glue_share.py env-1,env-2,env-3 4000 --policy "$M" > "$B/glue-share.txt"
+.venv/bin/python docs/bench/glue_share.py cog-complex 5000 >> "$B/glue-share.txt"
 .venv/bin/python docs/bench/reset_cost.py 2454933 3 > "$B/reset-cost.txt"  # against the commit before the batched core
 .venv/bin/python docs/bench/cache_hits.py 20000 > "$B/cache-hits.txt"
 .venv/bin/python docs/bench/demo_speed.py predictive 6000 > "$B/demo-speed.txt"
 .venv/bin/python docs/bench/demo_speed.py waypoint 10000 >> "$B/demo-speed.txt"
 .venv/bin/python docs/bench/prepare_ahead.py > "$B/prepare-ahead.txt"
 bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  # ~10 minutes
+bash docs/bench/train_wall.sh e060194 HEAD 300000 > "$B/train-wall-300k-e060194.json"  # ~6 minutes
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
 .venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash

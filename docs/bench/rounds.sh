@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# A `sango bench` command at another commit and at this checkout, in interleaved rounds, for a
+# before/after pair of one target with its spread.
+#
+# Usage (repository root, after make setup):
+#   bash docs/bench/rounds.sh REV ROUNDS sango-bench-arguments... > OUT.json
+# e.g. bash docs/bench/rounds.sh 22b3391 3 sim --scenario cog-complex --ceiling \
+#        > docs/bench/sim-cog-complex-rounds.json
+#      bash docs/bench/rounds.sh e060194 3 train --scenario cog-complex \
+#        > docs/bench/train-cog-complex-rounds.json
+# Prints, per side, the median of every ratio the benchmark's JSON reports ("ratio", and
+# "ratio_with_resets" where there is one) and each round's figures.
+set -euo pipefail
+REV="${1:?revision}"
+ROUNDS="${2:?rounds}"
+shift 2
+[ "$#" -gt 0 ] || { echo "rounds.sh: give the sango bench arguments (e.g. sim --scenario cog-complex)" >&2; exit 2; }
+PY="$(pwd)/.venv/bin/python"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+git archive "$REV" | tar -x -C "$WORK/"
+before() {
+  (cd "$WORK" && PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
+    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
+    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
+}
+before bench sim --scenario cog-complex --steps 200 > /dev/null  # compile that commit's kernels
+before bench sim --scenario env-1 --steps 200 > /dev/null
+for r in $(seq "$ROUNDS"); do
+  before bench "$@" --json "$WORK/before-$r.json" > /dev/null
+  .venv/bin/sango bench "$@" --json "$WORK/after-$r.json" > /dev/null
+done
+"$PY" - "$WORK" "$REV" "$ROUNDS" "$*" <<'PYEOF'
+import json, statistics, sys
+work, rev, rounds, args = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
+out = {"command": f"sango bench {args}"}
+for side in ("before", "after"):
+    runs = [json.load(open(f"{work}/{side}-{r}.json")) for r in range(1, rounds + 1)]
+    keys = [k for k in ("ratio", "ratio_with_resets") if k in runs[0]]
+    out[side] = {"revision": rev if side == "before" else "checkout"}
+    out[side].update({f"{k}_median": statistics.median(r[k] for r in runs) for k in keys})
+    out[side]["rounds"] = [
+        {k: v for k, v in r.items() if not isinstance(v, (list, dict, str))} for r in runs
+    ]
+print(json.dumps(out, indent=2))
+PYEOF

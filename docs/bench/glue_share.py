@@ -1,26 +1,31 @@
-"""How much of an env step is Python around the compiled kernels: what batching across envs
-could save at most.
+"""How much of an env step runs outside the numba kernels: about what batching across envs
+could take off.
 
-Usage: .venv/bin/python docs/bench/glue_share.py [SCENARIOS] [STEPS] [--policy MODEL]
+Usage: .venv/bin/python docs/bench/glue_share.py [SCENARIOS] [STEPS] [--policy MODEL] [--rounds R]
 (output: docs/bench/glue-share.txt)
 
 The issue's structure-of-arrays core would make one compiled call per subsystem over all envs
-instead of one per env. What that can remove is the Python between the calls and the calls'
-own entry cost (numba's dispatch: type checks and unboxing of every argument); the kernels'
-work stays. This script measures both on training's envs (train.n_envs SANGO envs in one
-SangoVecEnv; with --policy, training's real workload driven by the model's weights, as in
-step_breakdown.py):
+instead of one per env. What that can take off is the work done outside the kernels (the
+interpreter, numpy and scipy calls, building the step's objects) and the calls' own entry
+cost (numba's dispatch: type checks and unboxing of every argument); the kernels' work stays.
+This script measures both on training's envs (train.n_envs SANGO envs in one SangoVecEnv;
+with --policy, training's real workload driven by the model's weights, as in
+step_breakdown.py), in R interleaved rounds of:
 
 1. the env step as it is, µs per env step;
 2. the same steps again (same seeds, same actions) with a timer around every call into a
-   compiled kernel of sango_sim, sango_grouping and sango_policy: the time inside them (their
-   entry cost included) and the number of calls per env step. A timer's own cost is measured
-   and taken off;
-3. numba's entry cost per call, measured on no-op kernels with 0, 4 and 12 array arguments.
+   compiled kernel of sango_sim, sango_grouping and sango_policy, and around step_breakdown.py's
+   rows: the time inside the kernels (their entry cost included), per row too, and the number
+   of calls per env step. Then the timers are taken out again.
 
-Python share = (1) minus the time inside kernels. The bound on what batching saves is that
-share plus the entry cost of all but one call per subsystem, which is generous: the
-bookkeeping per env (infos, reward terms, episode records) does not go away in a batch.
+"Outside kernels" = (1) minus the time inside kernels, per round; medians are printed. Each
+kernel timer's window holds a little more than the call (measured on a no-op kernel and taken
+off each call), and each timer slows what encloses it (measured the same way and taken off
+each row per kernel call inside it). numba's entry cost per call is measured on no-op kernels
+with 0, 4 and 12 array arguments. Not everything outside the kernels would go in a batch:
+scipy's image operations at resets, numpy on whole grids, and the per-env bookkeeping (infos,
+reward terms, episode records) stay in some form, so "outside kernels" is an estimate of what
+batching could take off, not a bound.
 """
 
 from __future__ import annotations
@@ -38,11 +43,14 @@ from numba.core.registry import CPUDispatcher
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # step_breakdown.py's rows
 
+from step_breakdown import ROWS  # imported before patching, with everything it imports
+
 from sango_policy import vec_env
 from sango_policy.env import SangoEnv
 from sango_policy.training import TrainConfig
 
 PACKAGES = ("sango_sim", "sango_grouping", "sango_policy")
+WARMUP_STEPS = 400
 
 
 @njit
@@ -73,123 +81,127 @@ def _median_us(f: Any, n: int = 20000) -> float:
 
 
 def entry_costs() -> dict[str, float]:
-    """µs per call of a no-op kernel, minus an empty Python call's cost."""
+    """µs per call of a no-op kernel, minus an empty Python call's cost with the same
+    arguments."""
     xs = [np.zeros(8) for _ in range(12)]
     _noop0(), _noop4(*xs[:4]), _noop12(*xs)
 
-    def empty() -> int:
+    def empty(*a: Any) -> int:
         return 0
 
-    base = _median_us(empty)
+    four, twelve = xs[:4], xs
     return {
-        "0 arrays": _median_us(_noop0) - base,
-        "4 arrays": _median_us(lambda: _noop4(xs[0], xs[1], xs[2], xs[3])) - base,
-        "12 arrays": _median_us(lambda: _noop12(*xs)) - base,
+        "0 arrays": _median_us(_noop0) - _median_us(empty),
+        "4 arrays": _median_us(lambda: _noop4(*four)) - _median_us(lambda: empty(*four)),
+        "12 arrays": _median_us(lambda: _noop12(*twelve)) - _median_us(lambda: empty(*twelve)),
     }
 
 
-ACTIVE: list[str] = []
-"""The step_breakdown rows whose call is running (outermost first)."""
-IN_ROWS: dict[str, float] = defaultdict(float)
-"""Per row: seconds inside compiled kernels during the row's calls."""
-ROW_S: dict[str, float] = defaultdict(float)
-"""Per row: seconds in the row's calls."""
+class Timers:
+    """Timers around every kernel the three packages' modules hold (under every name each
+    module holds it: ``from .kernels import f`` binds it in the importer too) and around
+    step_breakdown.py's rows; :meth:`install` and :meth:`remove` put them in and take them
+    out. Calls from one kernel into another stay inside compiled code and are not counted.
+    A kernel call's time is also added to every row running at the time."""
 
+    def __init__(self) -> None:
+        self.spent: dict[str, float] = defaultdict(float)
+        self.calls: Counter[str] = Counter()
+        self.row_s: dict[str, float] = defaultdict(float)
+        self.row_in: dict[str, float] = defaultdict(float)
+        self.row_calls: Counter[str] = Counter()
+        self._active: list[str] = []
+        self._saved: list[tuple[Any, str, Any, bool]] = []
+        self._wrappers: dict[int, Any] = {}
 
-def patch_rows() -> None:
-    """Time step_breakdown.py's rows (simulator step, people, LiDAR, tracker, ...) as it does,
-    and note which are running, so that each kernel call's time is also counted in them."""
-    from step_breakdown import ROWS
+    def clear(self) -> None:
+        for d in (self.spent, self.calls, self.row_s, self.row_in, self.row_calls):
+            d.clear()
 
-    perf = time.perf_counter
-    for label, owner, name in ROWS:
-        if owner is None or name is None:
-            continue
-        f = getattr(owner, name)
+    def kernel_wrapper(self, f: Any, label: str) -> Any:
+        perf, spent, calls = time.perf_counter, self.spent, self.calls
+        active, row_in, row_calls = self._active, self.row_in, self.row_calls
 
-        def wrapper(*a: Any, _f: Any = f, _l: str = label.strip(), **k: Any) -> Any:
-            ACTIVE.append(_l)
+        def wrapper(*a: Any, **k: Any) -> Any:
             t0 = perf()
             try:
-                return _f(*a, **k)
+                return f(*a, **k)
             finally:
-                ROW_S[_l] += perf() - t0
-                ACTIVE.pop()
+                dt = perf() - t0
+                spent[label] += dt
+                calls[label] += 1
+                for row in active:
+                    row_in[row] += dt
+                    row_calls[row] += 1
 
-        setattr(owner, name, wrapper)
+        return wrapper
 
-
-def patch_kernels() -> tuple[dict[str, float], Counter[str]]:
-    """Wrap every compiled kernel the three packages' modules hold, under every name each
-    module holds it (``from .kernels import f`` binds it in the importer too). Calls from one
-    kernel into another stay inside compiled code and are not counted. A call's time is also
-    added to every step_breakdown row running at the time (:func:`patch_rows`)."""
-    spent: dict[str, float] = defaultdict(float)
-    calls: Counter[str] = Counter()
-    wrappers: dict[int, Any] = {}
-    perf = time.perf_counter
-    for name, mod in list(sys.modules.items()):
-        if mod is None or name.split(".")[0] not in PACKAGES:
-            continue
-        for attr, val in list(vars(mod).items()):
-            if not isinstance(val, CPUDispatcher):
+    def install(self) -> None:
+        for name, mod in list(sys.modules.items()):
+            if mod is None or name.split(".")[0] not in PACKAGES:
                 continue
-            if id(val) not in wrappers:
-                label = f"{val.py_func.__module__}.{val.__name__}"
+            for attr, val in list(vars(mod).items()):
+                if isinstance(val, CPUDispatcher):
+                    if id(val) not in self._wrappers:
+                        label = f"{val.py_func.__module__}.{val.__name__}"
+                        self._wrappers[id(val)] = self.kernel_wrapper(val, label)
+                    self._saved.append((mod, attr, val, False))
+                    setattr(mod, attr, self._wrappers[id(val)])
+        perf, active, row_s = time.perf_counter, self._active, self.row_s
+        for label, owner, name in ROWS:
+            if owner is None or name is None:
+                continue
+            f = getattr(owner, name)
+            inherited = name not in vars(owner)
 
-                def wrapper(*a: Any, _f: Any = val, _l: str = label, **k: Any) -> Any:
-                    t0 = perf()
-                    try:
-                        return _f(*a, **k)
-                    finally:
-                        dt = perf() - t0
-                        spent[_l] += dt
-                        calls[_l] += 1
-                        for row in ACTIVE:
-                            IN_ROWS[row] += dt
+            def wrapper(*a: Any, _f: Any = f, _l: str = label.strip(), **k: Any) -> Any:
+                active.append(_l)
+                t0 = perf()
+                try:
+                    return _f(*a, **k)
+                finally:
+                    row_s[_l] += perf() - t0
+                    active.pop()
 
-                wrappers[id(val)] = wrapper
-            setattr(mod, attr, wrappers[id(val)])
-    return spent, calls
+            self._saved.append((owner, name, f, inherited))
+            setattr(owner, name, wrapper)
+
+    def remove(self) -> None:
+        for owner, name, f, inherited in reversed(self._saved):
+            if inherited:
+                delattr(owner, name)
+            else:
+                setattr(owner, name, f)
+        self._saved.clear()
 
 
-def in_window_cost() -> float:
-    """µs a wrapper's timed window holds beyond the kernel call itself: a wrapped no-op
-    kernel's recorded time per call, minus the no-op's own cost measured from outside."""
-    spent = [0.0]
-    perf = time.perf_counter
-
-    def wrapper() -> Any:
-        t0 = perf()
-        try:
-            return _noop0()
-        finally:
-            spent[0] += perf() - t0
-
+def timer_costs() -> tuple[float, float]:
+    """(µs a kernel timer's window holds beyond the call, µs a kernel timer adds to what
+    encloses it), on a no-op kernel."""
+    t = Timers()
+    wrapped = t.kernel_wrapper(_noop0, "noop")
     n = 200000
     for _ in range(n):
-        wrapper()
-    per_call = spent[0] / n * 1e6
-
-    def empty() -> int:
-        return 0
-
-    return per_call - (_median_us(_noop0) - _median_us(empty))
+        wrapped()
+    bare = _median_us(_noop0)
+    window = t.spent["noop"] / n * 1e6 - (bare - _median_us(lambda: None))
+    return window, _median_us(wrapped) - bare
 
 
 def run(make: Any, n: int, steps: int, model: Any, warm: Any = None) -> float:
     """µs per env step over ``steps`` env steps of ``n`` envs (the model's inference not
-    counted), after 400 steps of warm-up (then ``warm()`` is called); the same seeds and
-    actions every time."""
+    counted), after WARMUP_STEPS env steps of warm-up (then ``warm()`` is called); the same
+    seeds and actions every time."""
     venv = vec_env.SangoVecEnv([make for _ in range(n)])
     venv.seed(0)
     obs = venv.reset()
     rng = np.random.default_rng(0)
     env_s = 0.0
-    done = 0
-    while done < steps + 400:
-        if done == 400:
-            env_s = 0.0
+    done = timed = 0
+    warmed = False
+    while timed < steps:
+        if not warmed and done >= WARMUP_STEPS:
+            warmed, env_s = True, 0.0
             if warm is not None:
                 warm()
         a = model.predict(obs, deterministic=True)[0] if model else rng.integers(9, size=n)
@@ -197,8 +209,9 @@ def run(make: Any, n: int, steps: int, model: Any, warm: Any = None) -> float:
         obs = venv.step(a)[0]
         env_s += time.perf_counter() - t0
         done += n
+        timed += n if warmed else 0
     venv.close()
-    return env_s / steps * 1e6
+    return env_s / timed * 1e6
 
 
 def main() -> int:
@@ -206,6 +219,7 @@ def main() -> int:
     ap.add_argument("scenarios", nargs="?", default="cog-complex")
     ap.add_argument("steps", nargs="?", type=int, default=4000)
     ap.add_argument("--policy", default=None, help="a model zip: training's real workload")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (medians)")
     args = ap.parse_args()
     names = tuple(args.scenarios.split(","))
     model: Any = None
@@ -225,50 +239,73 @@ def main() -> int:
     def make() -> Any:
         return SangoEnv(scenario=names[0], scenarios=names, **kwargs)
 
-    run(make, n, 400, model)  # compile and warm every path once
-    plain = run(make, n, args.steps, model)
+    run(make, n, WARMUP_STEPS, model)  # compile and warm every path once
     entry = entry_costs()
-    w_in = in_window_cost()
-    spent, calls = patch_kernels()
-    patch_rows()
+    window, added = timer_costs()
+    timers = Timers()
+    rounds: list[dict[str, Any]] = []
+    for _ in range(args.rounds):
+        plain = run(make, n, args.steps, model)
+        timers.install()
+        try:
+            with_timers = run(make, n, args.steps, model, warm=timers.clear)
+        finally:
+            timers.remove()
+        per_step = 1e6 / args.steps
+        ncalls = sum(timers.calls.values()) / args.steps
+        inside = sum(timers.spent.values()) * per_step - ncalls * window
+        rows = {}
+        for label, *_ in ROWS[1:]:
+            r = label.strip()
+            c = timers.row_calls[r] / args.steps
+            k = timers.row_in[r] * per_step - c * window
+            rows[r] = (timers.row_s[r] * per_step - c * added, k)
+        kernels = {
+            name: (t * per_step - timers.calls[name] / args.steps * window, timers.calls[name])
+            for name, t in timers.spent.items()
+        }
+        rounds.append(
+            {"plain": plain, "timed": with_timers, "inside": inside, "calls": ncalls,
+             "rows": rows, "kernels": kernels}
+        )  # fmt: skip
 
-    def clear() -> None:
-        for d in (spent, calls, IN_ROWS, ROW_S):
-            d.clear()
+    def med(f: Any) -> float:
+        return float(np.median([f(r) for r in rounds]))
 
-    timed = run(make, n, args.steps, model, warm=clear)
-    per = {k: (spent[k] / args.steps * 1e6, calls[k] / args.steps) for k in spent}
-    ncalls = sum(c for _, c in per.values())
-    inside = sum(t for t, _ in per.values()) - ncalls * w_in
-    python = plain - inside
-    mean_entry = entry["4 arrays"]
-    bound = python + ncalls * (n - 1) / n * mean_entry
+    plain, inside = med(lambda r: r["plain"]), med(lambda r: r["inside"])
+    outside = med(lambda r: r["plain"] - r["inside"])
+    share = med(lambda r: (r["plain"] - r["inside"]) / r["plain"])
     what = f"driven by {args.policy}" if model else "uniform random actions"
-    print(f"{args.scenarios}: {n} envs in one SangoVecEnv, {args.steps} env steps ({what})")
-    print("us per env step")
-    print(f"  env step as it is                           {plain:8.1f}")
-    print(f"  env step with every kernel call timed        {timed:8.1f}")
-    print(f"  inside compiled kernels (entry included)     {inside:8.1f}  ({inside / plain:.0%})")
-    print(f"  Python around them                           {python:8.1f}  ({python / plain:.0%})")
-    print(f"  kernel calls per env step                    {ncalls:8.1f}")
-    print(f"  a timer's window beyond the call (us/call)   {w_in:8.2f}  (taken off)")
+    print(f"{args.scenarios}: {n} envs in one SangoVecEnv, {args.steps} env steps a run ({what})")
+    print(f"us per env step, medians of {args.rounds} interleaved rounds")
+    each = ", ".join(f"{r['plain']:.1f}" for r in rounds)
+    shares = ", ".join(f"{(r['plain'] - r['inside']) / r['plain']:.1%}" for r in rounds)
+    print(f"  env step as it is                            {plain:8.1f}   (rounds: {each})")
+    print(f"  env step with the timers in                  {med(lambda r: r['timed']):8.1f}")
+    print(f"  inside compiled kernels (entry included)     {inside:8.1f}")
+    print(f"  outside them                                 {outside:8.1f}   ({share:.0%})")
+    print(f"    share outside, each round: {shares}")
+    print(f"  kernel calls per env step                    {med(lambda r: r['calls']):8.1f}")
+    print(
+        f"  a kernel timer: window beyond the call {window:.2f} us, added around it "
+        f"{added:.2f} us (both taken off)"
+    )
     print(
         "  numba's entry cost per call of a no-op kernel (us): "
         + ", ".join(f"{k} {v:.2f}" for k, v in entry.items())
     )
-    print(
-        f"  most batching across {n} envs could save: the Python share plus (n-1)/n of the "
-        f"calls' entry cost at 4 arrays = {bound:.1f} us ({bound / plain:.0%})"
-    )
-    print("by part (step_breakdown.py's rows, timed in this run; nested rows are also in their")
-    print("parents): us per env step in all, inside kernels, and around them")
-    for label, *_ in __import__("step_breakdown").ROWS[1:]:
-        row = label.strip()
-        t, k = ROW_S[row] / args.steps * 1e6, IN_ROWS[row] / args.steps * 1e6
-        print(f"  {label:36s}{t:7.1f}{k:7.1f}{t - k:7.1f}")
-    print("kernels by time (us per env step, calls per env step)")
-    for k, (t, c) in sorted(per.items(), key=lambda kv: -kv[1][0])[:20]:
-        print(f"  {k:58s}{t - c * w_in:7.1f}{c:7.2f}")
+    print("by part (step_breakdown.py's rows; nested rows are also in their parents):")
+    print("  us per env step in all, inside kernels, outside them (medians)")
+    for label, *_ in ROWS[1:]:
+        parts = [x["rows"][label.strip()] for x in rounds]
+        t = float(np.median([p[0] for p in parts]))
+        k = float(np.median([p[1] for p in parts]))
+        out = float(np.median([p[0] - p[1] for p in parts]))
+        print(f"  {label:36s}{t:7.1f}{k:7.1f}{out:7.1f}")
+    print("kernels by time (us per env step, calls per env step; the last round)")
+    last = rounds[-1]["kernels"]
+    for name, (t, c) in sorted(last.items(), key=lambda kv: -kv[1][0])[:20]:
+        print(f"  {name:58s}{t:7.1f}{c / args.steps:7.2f}")
     return 0
 
 

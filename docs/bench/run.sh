@@ -4,7 +4,7 @@
 # should be running: the machine has two cores and time here is noisy)
 set -euo pipefail
 B=docs/bench
-bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the previous session, for before/after
+bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the second session, for the third session's before/after
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
 bash docs/bench/rounds.sh 22b3391 3 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds.json"
 .venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"

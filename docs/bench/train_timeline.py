@@ -97,6 +97,14 @@ def main() -> int:
         print(f"  {k:26s}{t:10.1f}{c:10.1f}")
     ratios = [c["all of it"] / t["all of it"] for t, c in zip(per["training"], per["ceiling"])]
     print(f"  ratio (ceiling time / training time), median: {np.median(ratios):.3f}")
+    print("  (the medians of the rows are not each from one round; the rounds:)")
+    print("  round: training all of it, its envs' part (shard + wait), ceiling all of it, ratio")
+    for r, (t, c) in enumerate(zip(per["training"], per["ceiling"], strict=True)):
+        envs = t[ROWS[2]] + t[ROWS[3]]
+        print(
+            f"  {r + 1}: {t['all of it']:.1f}, {envs:.1f}, {c['all of it']:.1f}, "
+            f"{c['all of it'] / t['all of it']:.3f}"
+        )
 
     # The forward pass alone, warm and with an env step between calls.
     venv = vec_env.SangoVecEnv([make_env for _ in range(4)])

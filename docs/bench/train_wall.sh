@@ -54,7 +54,7 @@ setup after "$AFTER"
 timed before "$@" &
 timed after "$@" &
 wait
-"$PY" - "$WORK" "$BEFORE" "$AFTER" "$STEPS" <<'EOF'
+"$PY" - "$WORK" "$(git rev-parse --short "$BEFORE")" "$(git rev-parse --short "$AFTER")" "$STEPS" <<'EOF'
 import json, os, sys
 import torch
 from sango_policy.agents.ppo import load_ppo

@@ -204,3 +204,40 @@ def test_resume_keeps_the_reward_normaliser(tmp_path) -> None:
         else:
             with pytest.raises(PolicyError, match=r"bad/checkpoint\.zip.*sango_vecnormalize"):
                 train(("cog-simple",), True, 2 * n, 0, d, cfg, resume=d, progress=False)
+
+
+def test_torch_setup_changes_no_number() -> None:
+    """configure_torch turns torch.distributions' argument checks off: a rollout step (sample,
+    log-probability, value) and a PPO minibatch's evaluation (log-probability, entropy) of the
+    shipped policy come out the same with the checks on and off, for the same seed."""
+    import numpy as np
+    import torch
+    from stable_baselines3.common.utils import obs_as_tensor
+
+    from sango_policy.agents.ppo import configure_torch, load_ppo
+
+    root = Path(__file__).resolve().parents[2]
+    pol = load_ppo(root / "sango_policy/sango_policy/models/mosang-eval-grouping.zip").policy
+    assert not torch.distributions.Distribution._validate_args
+    rng = np.random.default_rng(0)
+    obs = {
+        k: rng.uniform(sp.low, sp.high, (64, *sp.shape)).astype(np.float32)
+        for k, sp in pol.observation_space.spaces.items()
+    }
+    x = obs_as_tensor(obs, "cpu")
+
+    def outputs() -> list[torch.Tensor]:
+        torch.manual_seed(0)
+        with torch.no_grad():
+            actions, values, log_prob = pol(x)
+            v, lp, ent = pol.evaluate_actions(x, actions)
+        return [actions, values, log_prob, v, lp, ent]
+
+    off = outputs()
+    torch.distributions.Distribution.set_default_validate_args(True)
+    try:
+        on = outputs()
+    finally:
+        configure_torch()
+    assert all(torch.equal(a, b) for a, b in zip(off, on, strict=True))
+    assert len(set(off[0].tolist())) > 1  # the sample is not one action everywhere

@@ -31,7 +31,12 @@ def configure_torch() -> None:
     builds a ``Categorical`` for every forward pass and minibatch, and the validation (checking
     the logits and each action against the distribution's constraints) only raises on bad
     input; it never changes a number. Off, one rollout forward call on 4 observations costs
-    about 0.8x as much (``docs/bench/forward_parts.py``). Both settings are process-wide."""
+    about three quarters as much (``docs/bench/forward_parts.py``). What it would have caught
+    cannot reach the policy here: observations are built finite (the ROS nodes refuse
+    non-finite messages, the observation builder replaces non-finite ranges and
+    velocities), and NaN logits would still fail in sampling (``torch.multinomial`` raises),
+    though a deterministic action from them would no longer be refused. Both settings are
+    process-wide."""
     import torch
 
     torch.set_num_threads(1)

@@ -1,0 +1,64 @@
+#!/usr/bin/env bash
+# The default configuration's 30k-step training run at another commit and at this checkout,
+# alternating, for the warm start's share of the run (time before PPO starts).
+#
+# Usage (repository root, after make setup): bash docs/bench/warm_start_rounds.sh REV ROUNDS OUTDIR
+# e.g. bash docs/bench/warm_start_rounds.sh e060194 2 docs/bench/train-30k/e060194-rounds
+# REV is exported (git archive) with its own numba cache and primed by a 2,048-step run. Each
+# round runs REV, then the checkout, one after the other, each
+#   sango train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000
+# OUTDIR gets each run's run.json and bc.json (before-R-*, after-R-*) and summary.txt: per run
+# the wall time, seconds before PPO (run.json's seconds_before_ppo) and its share, the warm
+# start's parts (bc.json), and the sha256 of the final model's policy.pth and
+# policy.optimizer.pth (the same at both commits when training is unchanged).
+set -euo pipefail
+REV="${1:?revision}"
+ROUNDS="${2:?rounds}"
+OUT="${3:?output directory}"
+PY="$(pwd)/.venv/bin/python"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+mkdir -p "$OUT" "$WORK/src"
+git archive "$REV" | tar -x -C "$WORK/src"
+before() {
+  (cd "$WORK/src" && PYTHONPATH="$WORK/src/sango_sim:$WORK/src/sango_grouping:$WORK/src/sango_policy:$WORK/src/sango_msgs_py:$WORK/src/ros_ws/src/sango_tools" \
+    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
+    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
+}
+before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 2048 \
+  --out "$WORK/prime" > /dev/null
+run() {  # side, round
+  local dir="$WORK/$1-$2" t0 t1
+  t0=$(date +%s.%N)
+  if [ "$1" = before ]; then
+    before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 --out "$dir" > /dev/null
+  else
+    .venv/bin/sango train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 --out "$dir" > /dev/null
+  fi
+  t1=$(date +%s.%N)
+  echo "$t0 $t1" > "$dir/wall"
+  cp "$dir/run.json" "$OUT/$1-$2-run.json"
+  cp "$dir/bc.json" "$OUT/$1-$2-bc.json"
+}
+for r in $(seq "$ROUNDS"); do
+  run before "$r"
+  run after "$r"
+done
+HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"
+"$PY" - "$WORK" "$ROUNDS" "$(git rev-parse --short "$REV")" "$HEAD_REV" > "$OUT/summary.txt" <<'PYEOF'
+import hashlib, json, sys, zipfile
+work, rounds, rev, head = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
+print("run, wall s, before PPO s (share), demonstrations s, cloning s, sha256[:16] of policy.pth, of policy.optimizer.pth")
+for r in range(1, rounds + 1):
+    for side, name in (("before", rev), ("after", head)):
+        d = f"{work}/{side}-{r}"
+        t0, t1 = (float(x) for x in open(f"{d}/wall").read().split())
+        pre = json.load(open(f"{d}/run.json"))["seconds_before_ppo"]
+        bc = json.load(open(f"{d}/bc.json"))["seconds"]
+        with zipfile.ZipFile(f"{d}/model.zip") as z:
+            h = [hashlib.sha256(z.read(n)).hexdigest()[:16] for n in ("policy.pth", "policy.optimizer.pth")]
+        wall = t1 - t0
+        print(f"{name} round {r}: {wall:.2f}, {pre:.2f} ({pre / wall:.1%}), "
+              f"{bc['demonstrations']:.2f}, {bc['cloning_and_dagger']:.2f}, {h[0]}, {h[1]}")
+PYEOF
+cat "$OUT/summary.txt"

@@ -63,6 +63,8 @@ class Crowd:
         self.groups: list[NDArray[np.int64]] = []
         self.arrivals = 0
         self._wall: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._scratch: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        """A substep's desired and new velocities, reused (no one keeps them)."""
         self.robot_radius_m = float(robot_radius_m)
         self._robot: tuple[tuple[float, float], tuple[float, float]] | None = None
         self._model_cdf: list[float] | None = None
@@ -243,13 +245,17 @@ class Crowd:
             i += size
 
     def _new_offsets(self, idx: NDArray[np.int64]) -> None:
-        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
-        if len(idx) == 1:  # most calls: one person, in scalar indexing
-            i = int(idx[0])
-            self.offset[i] = jit[0] if self.model[i] == ASTAR else 0.0
+        if len(idx) == 1:
+            self._new_offset(int(idx[0]))
             return
+        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
         jit[self.model[idx] != ASTAR] = 0.0
         self.offset[idx] = jit
+
+    def _new_offset(self, i: int) -> None:
+        """:meth:`_new_offsets` of one person, in scalar indexing (the same draw)."""
+        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (1, 2))
+        self.offset[i] = jit[0] if self.model[i] == ASTAR else 0.0
 
     # ----------------------------------------------------------------- motion
     def _respawn(self, moving: NDArray[np.int64]) -> None:
@@ -268,15 +274,21 @@ class Crowd:
             if i in done:
                 continue
             g = group_of[i]
-            idx = self.groups[g] if g >= 0 else np.array([i])
             k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
-            self.dest_k[idx] = k + (k >= self.dest_k[i])
-            if self.model[i] == ASTAR:
-                self._need_noisy(int(self.dest_k[i]))
-            self._new_offsets(idx)
-            self.arrivals += 1
+            dk = k + (k >= int(self.dest_k[i]))
             if g >= 0:
+                idx = self.groups[g]
+                self.dest_k[idx] = dk
+            else:  # one person (most arrivals): scalar indexing
+                self.dest_k[i] = dk
+            if self.model[i] == ASTAR:
+                self._need_noisy(dk)
+            if g >= 0:
+                self._new_offsets(idx)
                 done.update(idx.tolist())
+            else:
+                self._new_offset(i)
+            self.arrivals += 1
 
     def step(
         self,
@@ -306,7 +318,9 @@ class Crowd:
             return
         self._respawn(self._moving)
         plan = self.plan
-        v_des = np.empty_like(self.pos)
+        if self._scratch is None or self._scratch[0].shape != self.pos.shape:
+            self._scratch = (np.empty_like(self.pos), np.empty_like(self.pos))
+        v_des, new_vel = self._scratch  # every row written below before it is read
         kernels.desired_velocities(
             self.pos,
             self.speed,
@@ -326,7 +340,7 @@ class Crowd:
             h,
             v_des,
         )
-        new_vel = v_des.copy()
+        new_vel[...] = v_des
         grid = self.grid
         rows, cols = grid.cells.shape
         nearest = grid.nearest_squares

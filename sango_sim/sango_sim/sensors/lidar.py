@@ -115,7 +115,14 @@ class Lidar:
         the origin is inside a person); only beams within a person's angular half-width are
         tested."""
         x, y = _point(origin)
-        pts = np.ascontiguousarray(np.asarray(people, dtype=float).reshape(-1, 2))
+        if (
+            isinstance(people, np.ndarray)
+            and people.dtype == np.float64
+            and people.shape[1:] == (2,)
+        ):
+            pts = np.ascontiguousarray(people)  # the simulator's own (n, 2) positions
+        else:
+            pts = np.ascontiguousarray(np.asarray(people, dtype=float).reshape(-1, 2))
         out = np.empty(len(self.dirs))
         kernels.people_ranges(
             x,

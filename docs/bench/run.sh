@@ -28,6 +28,7 @@ bash docs/bench/rounds.sh e060194 5 train --scenario cog-complex --rounds 1 > "$
 .venv/bin/python docs/bench/prepare_ahead.py > "$B/prepare-ahead.txt"
 bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  # ~10 minutes
 bash docs/bench/train_wall.sh e060194 HEAD 300000 > "$B/train-wall-300k-e060194.json"  # ~6 minutes
+rm -rf "$B/train-30k/e060194-rounds" && bash docs/bench/warm_start_rounds.sh e060194 2 "$B/train-30k/e060194-rounds"  # ~3 minutes
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
 .venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash

@@ -4,10 +4,11 @@
 # should be running: the machine has two cores and time here is noisy)
 set -euo pipefail
 B=docs/bench
+.venv/bin/python docs/bench/trace_hashes.py 1000 > "$B/trace-hashes.txt"
 bash docs/bench/bench_at.sh 22b3391 "$B/22b3391"  # the end of the second session, for the third session's before/after
 .venv/bin/sango bench sim --scenario cog-complex --scaling --ceiling --json "$B/sim-cog-complex.json"
 bash docs/bench/rounds.sh 22b3391 3 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds.json"
-bash docs/bench/rounds.sh e060194 3 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds-e060194.json"  # the fourth session against the third's end
+bash docs/bench/rounds.sh e060194 5 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds-e060194.json"  # the fourth session against the third's end
 .venv/bin/sango bench sim --scenario env-2 --ceiling --json "$B/sim-env-2.json"
 .venv/bin/sango bench grouping --json "$B/grouping.json"
 .venv/bin/sango bench train --scenario cog-complex --rounds 3 --json "$B/train-cog-complex.json"

@@ -119,3 +119,31 @@ def test_windowed_people_ranges_match_brute_force() -> None:
         hit = np.where((disc >= 0) & (t > 0), t - np.sqrt(np.maximum(disc, 0)), np.inf)
         want = np.minimum(8.0, hit.min(axis=1))
         np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_people_ranges_take_any_point_layout() -> None:
+    """The simulator's own (n, 2) float64 positions go to the kernel as they are; lists,
+    float32, flat and empty inputs are converted first, and all give the same ranges."""
+    rng = np.random.default_rng(3)
+    lid = Lidar(LidarConfig(n_beams=90, range_m=8.0), _hall(200))
+    o = np.array([10.0, 10.0])
+    people = o + rng.uniform(-6, 6, (12, 2))
+    base = np.full(90, 8.0)
+    want = lid.people_ranges(o, people, 0.3, base)
+    assert (want < 8.0).any()
+    for other in (
+        people.tolist(),
+        people.reshape(-1),
+        np.asfortranarray(people),
+        people[::-1][::-1],
+        np.hstack([people, people])[:, :2],  # a strided view
+    ):
+        got = lid.people_ranges(o, other, 0.3, base)
+        np.testing.assert_array_equal(got, want)
+    small = people.astype(np.float32)
+    np.testing.assert_array_equal(
+        lid.people_ranges(o, small, 0.3, base),
+        lid.people_ranges(o, small.astype(np.float64), 0.3, base),
+    )
+    for empty in (np.zeros((0, 2)), [], np.zeros(0)):
+        np.testing.assert_array_equal(lid.people_ranges(o, empty, 0.3, base), base)

@@ -18,22 +18,16 @@ OUT="$(realpath -m "${2:?output directory}")"
 PY="$(pwd)/.venv/bin/python"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
-git archive "$REV" | tar -x -C "$WORK"
+. "$(dirname "$0")/at_rev.sh"
+export_rev "$WORK" "$REV"
 mkdir -p "$OUT"
-env_of() {
-  PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
-    NUMBA_CACHE_DIR="$WORK/numba_cache" "$@"
-}
-run() {  # that commit's sango CLI
-  (cd "$WORK" && env_of "$PY" -c \
-    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
-}
+run() { sango_at "$WORK" "$@"; }  # that commit's sango CLI
 run bench sim --scenario cog-complex --steps 200 > /dev/null  # compile every kernel first
 run bench sim --scenario cog-complex --ceiling --json "$OUT/sim-cog-complex.json"
 run bench train --scenario cog-complex --rounds 3 --json "$OUT/train-cog-complex.json"
 run bench train --scenario env-1,env-2,env-3 \
   --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip --rounds 3 \
   --json "$OUT/train-mix-shipped.json"
-(cd "$WORK" && env_of "$PY" docs/bench/step_breakdown.py env-1,env-2,env-3 4000 \
-  --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip) \
+run_at "$WORK" "$PY" docs/bench/step_breakdown.py env-1,env-2,env-3 4000 \
+  --policy sango_policy/sango_policy/models/mosang-eval-grouping.zip \
   > "$OUT/step-breakdown-mix-shipped.txt"

@@ -43,7 +43,7 @@ from numba.core.registry import CPUDispatcher
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # step_breakdown.py's rows
 
-from step_breakdown import ROWS  # imported before patching, with everything it imports
+from step_breakdown import ROWS, workload  # imported before patching, with what it imports
 
 from sango_policy import vec_env
 from sango_policy.env import SangoEnv
@@ -222,18 +222,7 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (medians)")
     args = ap.parse_args()
     names = tuple(args.scenarios.split(","))
-    model: Any = None
-    kwargs: dict[str, Any] = {}
-    if args.policy:
-        from sango_policy.agents.ppo import load_ppo, model_observation_config
-        from sango_policy.reward import reward_preset
-
-        model = load_ppo(args.policy)
-        kwargs = {
-            "observation": model_observation_config(args.policy),
-            "grouping": "groups" in model.observation_space.spaces,
-            "reward": reward_preset("social"),
-        }
+    model, kwargs = workload(args.policy)
     n = TrainConfig().n_envs
 
     def make() -> Any:

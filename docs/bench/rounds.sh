@@ -20,12 +20,9 @@ shift 2
 PY="$(pwd)/.venv/bin/python"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
-git archive "$REV" | tar -x -C "$WORK/"
-before() {
-  (cd "$WORK" && PYTHONPATH="$WORK/sango_sim:$WORK/sango_grouping:$WORK/sango_policy:$WORK/sango_msgs_py:$WORK/ros_ws/src/sango_tools" \
-    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
-    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
-}
+. "$(dirname "$0")/at_rev.sh"
+export_rev "$WORK" "$REV"
+before() { sango_at "$WORK" "$@"; }
 before bench sim --scenario cog-complex --steps 200 > /dev/null  # compile that commit's kernels
 before bench sim --scenario env-1 --steps 200 > /dev/null
 after() { .venv/bin/sango bench "$@"; }

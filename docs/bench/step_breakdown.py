@@ -46,6 +46,23 @@ ROWS = [
 ]
 
 
+def workload(policy: str | None) -> tuple[Any, dict[str, Any]]:
+    """(model, SangoEnv keyword arguments): with a model zip, training's real workload (the
+    model's observation, the social objective, the model to drive the envs); without one,
+    (None, {}): the paper's reward and, for the caller, uniform random actions."""
+    if not policy:
+        return None, {}
+    from sango_policy.agents.ppo import load_ppo, model_observation_config
+    from sango_policy.reward import reward_preset
+
+    model = load_ppo(policy)  # torch set up as training sets it
+    return model, {
+        "observation": model_observation_config(policy),
+        "grouping": "groups" in model.observation_space.spaces,
+        "reward": reward_preset("social"),
+    }
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scenarios", nargs="?", default="cog-complex")
@@ -53,21 +70,7 @@ def main() -> int:
     ap.add_argument("--policy", default=None, help="a model zip: training's real workload")
     args = ap.parse_args()
     names = tuple(args.scenarios.split(","))
-    model: Any = None
-    kwargs: dict[str, Any] = {}
-    if args.policy:
-        import torch
-
-        from sango_policy.agents.ppo import load_ppo, model_observation_config
-        from sango_policy.reward import reward_preset
-
-        torch.set_num_threads(1)
-        model = load_ppo(args.policy)
-        kwargs = {
-            "observation": model_observation_config(args.policy),
-            "grouping": "groups" in model.observation_space.spaces,
-            "reward": reward_preset("social"),
-        }
+    model, kwargs = workload(args.policy)
     n = TrainConfig().n_envs
     venv = vec_env.SangoVecEnv(
         [lambda: SangoEnv(scenario=names[0], scenarios=names, **kwargs) for _ in range(n)]

@@ -20,6 +20,7 @@ AFTER="${2:?after revision}"
 STEPS="${3:-300000}"
 shift $(( $# < 3 ? $# : 3 ))
 PY="$(pwd)/.venv/bin/python"
+. "$(dirname "$0")/at_rev.sh"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 cat > "$WORK/prime.yaml" <<'EOF'
@@ -30,17 +31,11 @@ observation:
 EOF
 setup() {  # name, revision: export and prime
   local dir="$WORK/$1"
-  mkdir -p "$dir"
-  git archive "$2" | tar -x -C "$dir"
+  export_rev "$dir" "$2"
   run_in "$1" train --no-progress --seed 0 --config "$WORK/prime.yaml" --out "$dir/prime" \
     --scenario env-1,env-2,env-3 --steps 2048 > /dev/null
 }
-run_in() {  # name, then sango arguments: the CLI of that commit's sources
-  local dir="$WORK/$1"; shift
-  (cd "$dir" && PYTHONPATH="$dir/sango_sim:$dir/sango_grouping:$dir/sango_policy:$dir/sango_msgs_py:$dir/ros_ws/src/sango_tools" \
-    NUMBA_CACHE_DIR="$dir/numba_cache" "$PY" -c \
-    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
-}
+run_in() { local name="$1"; shift; sango_at "$WORK/$name" "$@"; }  # that commit's CLI
 timed() {  # name, then extra train arguments: one timed run, its start and end in files
   local name="$1"; shift
   local dir="$WORK/$name"

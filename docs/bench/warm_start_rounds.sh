@@ -18,13 +18,10 @@ OUT="${3:?output directory}"
 PY="$(pwd)/.venv/bin/python"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
-mkdir -p "$OUT" "$WORK/src"
-git archive "$REV" | tar -x -C "$WORK/src"
-before() {
-  (cd "$WORK/src" && PYTHONPATH="$WORK/src/sango_sim:$WORK/src/sango_grouping:$WORK/src/sango_policy:$WORK/src/sango_msgs_py:$WORK/src/ros_ws/src/sango_tools" \
-    NUMBA_CACHE_DIR="$WORK/numba_cache" "$PY" -c \
-    "import sys; from sango_tools.cli.main import main; sys.exit(main())" "$@")
-}
+mkdir -p "$OUT"
+. "$(dirname "$0")/at_rev.sh"
+export_rev "$WORK/src" "$REV"
+before() { sango_at "$WORK/src" "$@"; }
 before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 2048 \
   --out "$WORK/prime" > /dev/null
 run() {  # side, round

@@ -63,7 +63,7 @@ class Crowd:
         self.groups: list[NDArray[np.int64]] = []
         self.arrivals = 0
         self._wall: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-        self._scratch: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self._scratch = (np.empty((n, 2)), np.empty((n, 2)))
         """A substep's desired and new velocities, reused (no one keeps them)."""
         self.robot_radius_m = float(robot_radius_m)
         self._robot: tuple[tuple[float, float], tuple[float, float]] | None = None
@@ -318,8 +318,6 @@ class Crowd:
             return
         self._respawn(self._moving)
         plan = self.plan
-        if self._scratch is None or self._scratch[0].shape != self.pos.shape:
-            self._scratch = (np.empty_like(self.pos), np.empty_like(self.pos))
         v_des, new_vel = self._scratch  # every row written below before it is read
         kernels.desired_velocities(
             self.pos,

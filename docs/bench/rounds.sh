@@ -36,7 +36,7 @@ for r in $(seq "$ROUNDS"); do
   fi
 done
 HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"
-"$PY" - "$WORK" "$REV" "$ROUNDS" "$*" "$HEAD_REV" <<'PYEOF'
+"$PY" - "$WORK" "$(git rev-parse --short "$REV")" "$ROUNDS" "$*" "$HEAD_REV" <<'PYEOF'
 import json, statistics, sys
 work, rev, rounds, args, head = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5]
 out = {"command": f"sango bench {args}"}

@@ -446,7 +446,17 @@ def build_observations(
 ) -> dict[str, NDArray[np.float32]]:
     """The observations of many states at once: each entry is an ``(len(inputs), size)``
     array whose row ``e`` is the observation of ``inputs[e]``, built by one compiled call over
-    all of them (the vectorised env observes all its envs with it)."""
+    all of them (the vectorised env observes all its envs with it). The entries are column
+    slices of :func:`observation_rows`, in :func:`observation_layout`."""
+    out = observation_rows(inputs, cfg, grouping)
+    return {k: out[:, a:b] for k, (a, b) in observation_layout(cfg, grouping).items()}
+
+
+def observation_rows(
+    inputs: Sequence[ObservationInput], cfg: ObservationConfig, grouping: bool
+) -> NDArray[np.float32]:
+    """:func:`build_observations` as one ``(len(inputs), columns)`` float32 array, entry
+    ``k`` in the columns ``observation_layout(cfg, grouping)[k]``."""
     n = len(inputs)
     states = np.empty((n, 13))
     scans, statics, pxy, pv, views = [], [], [], [], []
@@ -502,7 +512,7 @@ def build_observations(
         cfg.relative_velocity,
         cfg.move_features,
     )
-    return {k: out[:, a:b] for k, (a, b) in layout.items()}
+    return out
 
 
 def build_observation(

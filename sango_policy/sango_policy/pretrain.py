@@ -321,23 +321,43 @@ def behaviour_clone(
     device = policy.device
     rng = np.random.default_rng(seed)
     n = len(actions)
-    tobs = {k: torch.as_tensor(v, device=device) for k, v in obs.items()}
     tact = torch.as_tensor(actions, device=device)
+    tobs = {k: torch.as_tensor(v, device=device) for k, v in obs.items()}
+    extractor = policy.pi_features_extractor
+    # Only the action distribution is trained, as get_distribution builds it (evaluate_actions
+    # would also run the value head, which this loss does not reach: ~20 % less time).
+    if any(True for _ in extractor.parameters()):  # a learned extractor runs per minibatch
+
+        def dist_of(idx: Any) -> Any:  # idx: row indices, None for every row
+            return policy.get_distribution(
+                tobs if idx is None else {k: v[idx] for k, v in tobs.items()}
+            )
+
+    else:
+        # SB3's default extractor (flatten and concatenate the entries) has no weights, so
+        # its output for every demonstration is computed once. A minibatch's rows of it are
+        # what the extractor would build from that minibatch: copies, the same bits, so the
+        # same gradients and weights (tests/policy check it).
+        from stable_baselines3.common.policies import BaseModel
+
+        with torch.no_grad():
+            features = BaseModel.extract_features(policy, tobs, extractor)
+
+        def dist_of(idx: Any) -> Any:
+            latent = policy.mlp_extractor.forward_actor(features if idx is None else features[idx])
+            return policy._get_action_dist_from_latent(latent)
+
     opt = policy.optimizer
     policy.set_training_mode(True)
     for _ in range(epochs):
         order = rng.permutation(n)
         for start in range(0, n, batch_size):
             idx = torch.as_tensor(order[start : start + batch_size], device=device)
-            # The action distribution alone: evaluate_actions would also run the value head,
-            # which this loss does not reach (same gradients and weights, ~20 % less time).
-            dist = policy.get_distribution({k: v[idx] for k, v in tobs.items()})
-            loss = -dist.log_prob(tact[idx]).mean()
+            loss = -dist_of(idx).log_prob(tact[idx]).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()
     policy.set_training_mode(False)
     with torch.no_grad():
-        dist = policy.get_distribution(tobs)
-        pred = dist.distribution.probs.argmax(dim=1)
+        pred = dist_of(None).distribution.probs.argmax(dim=1)
     return float((pred == tact).float().mean())

@@ -8,15 +8,20 @@ without per-env buffer copies.
 :class:`ShardedVecEnv` spreads envs over processes.
 
 The envs are split into contiguous shards: the first is stepped in the learner's process,
-each other one by a forked helper that owns a ``DummyVecEnv`` over its shard. Two things
+each other one by a forked helper that owns a ``DummyVecEnv`` over its shard. Three things
 matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
 
-- one pipe round trip per helper and vector step, not one per env as in SB3's
-  ``SubprocVecEnv``, and the learner's process steps a shard itself instead of waiting;
-- both sides poll the pipe in a short busy loop before they block: waking a halted vCPU
-  makes a blocking round trip cost 56-170 us here, a polled one 31-59 us
+- one exchange per helper and vector step, not one per env as in SB3's ``SubprocVecEnv``,
+  and the learner's process steps a shard itself instead of waiting;
+- a helper of :class:`SangoVecEnv` s steps through memory shared by fork
+  (:class:`_StepChannel`): actions in, observation rows, rewards and dones out as raw
+  arrays, only the infos pickled, both sides spinning on a counter. Through the pipe, the
+  pickles and system calls made the learner wait for the helper after its own shard
+  (``docs/PERFORMANCE.md``, "The fifth session");
+- both sides poll in a short busy loop before they block: waking a halted vCPU makes a
+  blocking pipe round trip cost 56-170 us here, a polled one 31-59 us
   (``docs/bench/pipe_latency.py``, output in ``docs/bench/pipe-latency.txt``; it varies from
-  run to run). A helper idle for more than ``SPIN_S`` blocks, so it does not burn a core
+  run to run). A helper idle for more than ``SPIN_S`` sleeps, so it does not burn a core
   through a PPO update.
 
 Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
@@ -25,7 +30,10 @@ so training with any number of processes gives the same episodes (tests/policy c
 
 from __future__ import annotations
 
+import mmap
 import multiprocessing as mp
+import pickle
+import platform
 import signal
 import time
 import traceback
@@ -67,6 +75,132 @@ class WorkerError(PolicyError):
     """An env raised in a helper process (the message carries its traceback), or a helper died."""
 
 
+SLAB_BYTES = 1 << 20
+"""Each helper's shared step channel (:class:`_StepChannel`); a reply that does not fit goes
+through the pipe instead."""
+SHARED_STEPS = platform.machine().lower() in ("x86_64", "amd64")
+"""The channel orders its writes by program order alone, which x86's memory model keeps
+(stores are seen in the order made, loads are not passed by later loads); elsewhere helpers
+step through the pipe."""
+_IN_PIPE = -1
+
+
+class _StepChannel:
+    """One helper's step, through memory shared by fork instead of pickles through a pipe.
+
+    The learner writes the shard's actions and bumps ``cmd_seq``; the helper steps, writes
+    the observation rows, rewards and dones as raw arrays and the infos as a pickle, then sets
+    ``reply_seq`` to the same number (its last store, so whoever reads it sees the rest). Both
+    sides spin on a counter instead of polling a pipe with system calls, and no array is
+    pickled (what that saves: ``docs/bench/step_channel.py``). Errors, replies too big for
+    the slab, and every other command still go through the pipe (``reply_len`` = -1 says the
+    reply is there)."""
+
+    def __init__(self, slab: mmap.mmap, n: int, columns: int) -> None:
+        self.slab, self.n, self.columns = slab, n, columns
+        self.hdr = np.frombuffer(slab, dtype=np.int64, count=4)  # cmd, reply, reply_len, -
+        at = self.hdr.nbytes
+        self.actions = np.frombuffer(slab, dtype=np.int64, count=n, offset=at)
+        at += self.actions.nbytes
+        self.rows = np.ndarray((n, columns), np.float32, buffer=slab, offset=at)
+        at += self.rows.nbytes
+        self.rews = np.ndarray(n, np.float32, buffer=slab, offset=at)
+        at += self.rews.nbytes
+        self.dones = np.ndarray(n, np.bool_, buffer=slab, offset=at)
+        self.meta_at = at + self.dones.nbytes
+        if self.meta_at >= len(slab):
+            raise PolicyError(f"a shard of {n} envs with {columns} columns does not fit the slab")
+        self.seq = 0
+
+    # the learner's side
+    def fits(self, actions: np.ndarray) -> bool:
+        """Whether :meth:`post` can send these actions (n int64 values, as SB3 gives a
+        Discrete space's); others go through the pipe."""
+        return actions.dtype == np.int64 and actions.shape == (self.n,)
+
+    def post(self, actions: np.ndarray) -> None:
+        """Send a step's actions (:meth:`fits`)."""
+        self.actions[:] = actions
+        self.seq += 1
+        self.hdr[0] = self.seq
+
+    def reply(self, remote: Any, layout: dict[str, tuple[int, int]]) -> Any:
+        """The helper's reply to the last :meth:`post` (``None``: it is in the pipe)."""
+        hdr, seq = self.hdr, self.seq
+        t0 = time.perf_counter()
+        spins = 0
+        while hdr[1] != seq:
+            spins += 1
+            if spins % 256 == 0:  # a dead helper, or a message in the pipe
+                if remote.poll():
+                    return None
+                if time.perf_counter() - t0 > SPIN_S:
+                    remote.poll(0.001)
+        if hdr[2] == _IN_PIPE:
+            return None
+        end = self.meta_at + int(hdr[2])
+        infos, reset_infos = pickle.loads(self.slab[self.meta_at : end])
+        obs = ObservationRows(self.rows.copy(), layout)
+        return obs, self.rews.copy(), self.dones.copy(), infos, reset_infos
+
+    # the helper's side
+    def posted(self) -> bool:
+        """Whether a step was posted that is not answered yet."""
+        return bool(self.hdr[0] != self.seq)
+
+    def answer(self, venv: Any, remote: Any) -> None:
+        """Step ``venv`` with the posted actions and write the reply."""
+        self.seq = int(self.hdr[0])
+        try:
+            out = _handle(venv, "step", self.actions.copy())
+            obs = out[0]
+            meta = pickle.dumps((out[3], out[4]), protocol=pickle.HIGHEST_PROTOCOL)
+            fits = (
+                isinstance(obs, ObservationRows)
+                and obs.rows.shape == self.rows.shape
+                and self.meta_at + len(meta) <= len(self.slab)
+            )
+        except Exception:
+            self.hdr[2] = _IN_PIPE
+            remote.send(("error", traceback.format_exc()))
+            self.hdr[1] = self.seq
+            return
+        if fits:
+            self.rows[:] = obs.rows
+            self.rews[:] = out[1]
+            self.dones[:] = out[2]
+            self.slab[self.meta_at : self.meta_at + len(meta)] = meta
+            self.hdr[2] = len(meta)
+        else:
+            self.hdr[2] = _IN_PIPE
+            remote.send(("ok", out))
+        self.hdr[1] = self.seq
+
+
+def _next_command(
+    remote: Any, channel: _StepChannel | None, idle: Callable[[], bool] | None
+) -> Any:
+    """:func:`_recv` that also watches ``channel``: ``("shared step", None)`` when a step was
+    posted there."""
+    if channel is None:
+        return _recv(remote, idle=idle)
+    t0 = time.perf_counter()
+    spins = 0
+    while True:
+        if channel.posted():
+            return "shared step", None
+        spins += 1
+        if spins % 64:
+            continue
+        if remote.poll():
+            return remote.recv()
+        waited = time.perf_counter() - t0
+        if idle is not None and waited > PREPARE_AFTER_S and not idle():
+            idle = None
+        elif waited > SPIN_S and remote.poll(0.001):
+            return remote.recv()
+
+
 def _handle(venv: Any, cmd: str, data: Any) -> Any:
     """Carry out one command on a shard's ``DummyVecEnv`` (in a helper or in the learner)."""
     if cmd == "step":
@@ -89,23 +223,35 @@ def _handle(venv: Any, cmd: str, data: Any) -> Any:
 
 
 def _helper(
-    remote: Any, parent_remote: Any, fns: list[Callable[[], Any]], shard: Callable[..., Any]
+    remote: Any,
+    parent_remote: Any,
+    fns: list[Callable[[], Any]],
+    shard: Callable[..., Any],
+    slab: mmap.mmap | None = None,
 ) -> None:
     # Ctrl-C reaches the whole process group: the learner handles it and closes the helpers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent_remote.close()
+    channel = None
     try:
         venv = shard(fns)
+        layout = getattr(venv, "layout", None)
+        if slab is not None and layout is not None:
+            channel = _StepChannel(slab, len(fns), max(b for _, b in layout.values()))
     except Exception:
         remote.send(("error", traceback.format_exc()))
         return
-    remote.send(("ok", None))
+    remote.send(("ok", layout if channel is not None else None))
     prepare = getattr(venv, "prepare_one", None)
     while True:
         try:
-            cmd, data = _recv(remote, idle=prepare)
+            cmd, data = _next_command(remote, channel, prepare)
         except EOFError:  # the learner is gone
             break
+        if cmd == "shared step":
+            assert channel is not None
+            channel.answer(venv, remote)
+            continue
         if cmd == "close":
             venv.close()
             remote.send(("ok", None))
@@ -137,6 +283,20 @@ def sharded_vec_env(
     return ShardedVecEnv(env_fns, processes, shard)
 
 
+class ObservationRows(dict):  # type: ignore[type-arg]
+    """A batch of Dict observations whose entries are column slices of one float32 array
+    (``rows``, one row per env; ``layout``: entry -> (start, stop) columns). It pickles as that
+    array and its layout, so a helper's step reply carries one array instead of one per entry
+    (about 40 us less to pickle and unpickle per reply here: docs/PERFORMANCE.md)."""
+
+    def __init__(self, rows: np.ndarray, layout: dict[str, tuple[int, int]]) -> None:
+        super().__init__((k, rows[:, a:b]) for k, (a, b) in layout.items())
+        self.rows, self.layout = rows, layout
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (ObservationRows, (self.rows, self.layout))
+
+
 class SangoVecEnv(VecEnv):  # type: ignore[misc]
     """``len(env_fns)`` :class:`~sango_policy.env.SangoEnv` s stepped together in this process.
 
@@ -164,16 +324,21 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         self.metadata = first.metadata
         self._obs_cfg = first.world.cfg.observation
         self._grouping = first.grouping
+        from .observation import observation_layout
+
+        self.layout = observation_layout(self._obs_cfg, self._grouping)
+        """Each observation entry's (start, stop) columns in the rows it steps with."""
         self._rewards: list[list[float]] = [[] for _ in range(self.num_envs)]
         self._lengths = [0] * self.num_envs
         self._t0 = time.time()
 
-    def _observe(self, idx: Sequence[int]) -> dict[str, np.ndarray]:
-        from .observation import build_observations
+    def _observe(self, idx: Sequence[int]) -> ObservationRows:
+        from .observation import observation_rows
 
-        return build_observations(
+        rows = observation_rows(
             [self.envs[i].world.observation_input() for i in idx], self._obs_cfg, self._grouping
         )
+        return ObservationRows(rows, self.layout)
 
     def reset(self) -> Any:
         for i, env in enumerate(self.envs):
@@ -273,18 +438,30 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         self._procs: list[Any] = []
         self._local: Any = None
         self._closed = False
+        self._slabs: list[mmap.mmap | None] = []  # per helper (None: it steps by pipe)
+        # Per helper, its step channel and observation layout (None: it steps by pipe).
+        self._channels: list[tuple[_StepChannel, dict[str, tuple[int, int]]] | None] = []
         try:
             for sl in self._shards[1:]:
                 remote, child = ctx.Pipe()
                 fns = [env_fns[i] for i in sl]
-                p = ctx.Process(target=_helper, args=(child, remote, fns, shard), daemon=True)
+                slab = mmap.mmap(-1, SLAB_BYTES) if SHARED_STEPS else None
+                self._slabs.append(slab)
+                p = ctx.Process(
+                    target=_helper, args=(child, remote, fns, shard, slab), daemon=True
+                )
                 p.start()
                 child.close()
                 self._remotes.append(remote)
                 self._procs.append(p)
             self._local = shard([env_fns[i] for i in self._shards[0]])
-            for r in self._remotes:
-                self._reply(r)
+            for r, sl, slab in zip(self._remotes, self._shards[1:], self._slabs, strict=True):
+                layout = self._reply(r)
+                self._channels.append(
+                    None
+                    if layout is None or slab is None
+                    else (_StepChannel(slab, len(sl), max(b for _, b in layout.values())), layout)
+                )
         except BaseException:
             self.close()  # no helper outlives a failed construction
             raise
@@ -374,13 +551,40 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         self._actions = actions
 
     def step_wait(self) -> Any:
-        res = self._run("step", lambda sl, _: self._actions[sl.start : sl.stop])
+        res = self._step_shared() if any(self._channels) else None
+        if res is None:
+            res = self._run("step", lambda sl, _: self._actions[sl.start : sl.stop])
         obs = self._join_obs([x[0] for x in res])
         rews = np.concatenate([x[1] for x in res])
         dones = np.concatenate([x[2] for x in res])
         infos = [i for x in res for i in x[3]]
         self.reset_infos = [i for x in res for i in x[4]]  # auto-resets update them
         return obs, rews, dones, infos
+
+    def _step_shared(self) -> list[Any] | None:
+        """:meth:`step_wait`'s results, the helpers stepped through their shared channels;
+        None (nothing sent) when one of them cannot take this step's actions."""
+        acts = [np.asarray(self._actions[sl.start : sl.stop]) for sl in self._shards]
+        chans = self._channels
+        if not all(c is not None and c[0].fits(a) for c, a in zip(chans, acts[1:], strict=True)):
+            return None
+        for c, a in zip(chans, acts[1:], strict=True):
+            c[0].post(a)  # type: ignore[index]
+        err: Exception | None = None
+        results: list[Any] = []
+        try:
+            results.append(_handle(self._local, "step", acts[0]))
+        except Exception as e:
+            err = e
+        for c, remote in zip(chans, self._remotes, strict=True):  # every reply, as in _run
+            try:
+                out = c[0].reply(remote, c[1])  # type: ignore[index]
+                results.append(self._reply(remote) if out is None else out)
+            except Exception as e:
+                err = err or e
+        if err is not None:
+            raise err
+        return results
 
     def reset(self) -> Any:
         res = self._run(
@@ -439,3 +643,6 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 if p.is_alive():
                     p.kill()
                     p.join(timeout=5)
+            # Unmapped once nothing refers to them (closing could fail while an exception's
+            # traceback still holds the channel's arrays).
+            self._channels, self._slabs = [], []

@@ -94,16 +94,81 @@ def test_steps_exactly_like_dummy_over_monitor(grouping: bool) -> None:
         vec.close()
 
 
-def test_as_shards_in_two_processes() -> None:
+def _through_pipe_or_channel(sh, replies_by_pipe):
+    """Count the helper's step replies that came through the pipe, not the channel."""
+    reply = sh._reply
+
+    def counted(remote):
+        out = reply(remote)
+        if isinstance(out, tuple) and len(out) == 5:  # a step's reply
+            replies_by_pipe.append(1)
+        return out
+
+    sh._reply = counted
+
+
+@pytest.mark.parametrize(
+    ("slab", "dtype", "by_pipe"),
+    [
+        (None, np.int64, False),  # SB3's actions: the shared channel
+        (None, np.int32, True),  # other actions: the pipe
+        ("small", np.int64, True),  # replies too big for the slab: the pipe
+    ],
+)
+def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe) -> None:
+    from sango_policy import vec_env
+
+    if not vec_env.SHARED_STEPS:
+        pytest.skip("the shared step channel runs on x86 only")
+    if slab == "small":  # the helper's one env: room for its arrays, not for its infos
+        from sango_policy.observation import observation_layout
+
+        columns = max(b for _, b in observation_layout(OBS, True).values())
+        arrays = 4 * 8 + 8 + 4 * columns + 4 + 1  # header, action, row, reward, done
+        monkeypatch.setattr(vec_env, "SLAB_BYTES", arrays + 16)
     ref = DummyVecEnv([lambda: Monitor(_env()) for _ in range(3)])
     sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv)
+    piped: list[int] = []
     try:
+        assert sh._channels[0] is not None
+        _through_pipe_or_channel(sh, piped)
         ref.seed(3)
         sh.seed(3)
-        _step_alike(ref, sh, np.random.default_rng(4).integers(0, 9, (120, 3)))
+        acts = np.random.default_rng(4).integers(0, 9, (120, 3)).astype(dtype)
+        _step_alike(ref, sh, acts)
     finally:
         ref.close()
         sh.close()
+    assert len(piped) == (120 if by_pipe else 0)
+
+
+class _FailsOnEight(SangoEnv):
+    def advance(self, action):
+        if action == 8:
+            raise RuntimeError("boom in a shared step")
+        return super().advance(action)
+
+
+def test_a_shared_step_error_names_the_cause_and_a_dead_helper_is_reported() -> None:
+    from sango_policy.vec_env import WorkerError
+
+    sh = ShardedVecEnv(
+        [lambda: _FailsOnEight(scenario="cog-simple") for _ in range(2)], 2, SangoVecEnv
+    )
+    try:
+        assert sh._channels[0] is not None
+        sh.reset()
+        with pytest.raises(WorkerError, match="boom in a shared step"):
+            sh.step(np.array([0, 8]))  # env 1 lives in the helper
+        obs, *_ = sh.step(np.array([0, 0]))  # the channel is still in step
+        assert obs["scan"].shape[0] == 2
+        sh._procs[0].kill()
+        sh._procs[0].join()
+        with pytest.raises(WorkerError, match="died"):
+            sh.step(np.array([0, 0]))
+    finally:
+        sh.close()
+    assert not any(p.is_alive() for p in sh._procs)
 
 
 def test_ppo_learns_the_same_weights() -> None:

@@ -4,6 +4,8 @@ steps skip the reward and metrics, with the episode going on as under a priced s
 
 import numpy as np
 import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, CombinedExtractor
 
 from sango_policy.observation import ObservationConfig
 from sango_policy.pretrain import behaviour_clone
@@ -32,19 +34,24 @@ def _reference_clone(model, obs, actions, epochs, batch_size=256, seed=0):
     policy.set_training_mode(False)
 
 
+def _random_pairs(space, n=700):  # 700: two full batches and a short one
+    rng = np.random.default_rng(3)
+    obs = {
+        k: rng.uniform(-1, 1, size=(n, *s.shape)).astype(np.float32)
+        for k, s in space.spaces.items()
+    }
+    return obs, rng.integers(9, size=n)
+
+
 def test_clone_weights_equal_the_evaluate_actions_loop():
+    """SB3's default extractor has no weights: cloning extracts every row's features once."""
     torch.set_num_threads(1)
     venv = make_vec_env(("cog-simple",), True, 2, 0)
     try:
-        rng = np.random.default_rng(3)
-        n = 700  # two full batches and a short one
-        obs = {
-            k: rng.uniform(-1, 1, size=(n, *s.shape)).astype(np.float32)
-            for k, s in venv.observation_space.spaces.items()
-        }
-        actions = rng.integers(9, size=n)
+        obs, actions = _random_pairs(venv.observation_space)
         fresh = make_ppo(venv, TrainConfig(), seed=0).policy.state_dict()
         fast, ref = make_ppo(venv, TrainConfig(), seed=0), make_ppo(venv, TrainConfig(), seed=0)
+        assert not list(fast.policy.pi_features_extractor.parameters())
         behaviour_clone(fast, obs, actions, epochs=2, seed=5)
         _reference_clone(ref, obs, actions, epochs=2, seed=5)
     finally:
@@ -56,6 +63,40 @@ def test_clone_weights_equal_the_evaluate_actions_loop():
     moved = {k for k in a if not torch.equal(a[k], fresh[k])}
     assert any(k.startswith("action_net") for k in moved)
     assert not any(k.startswith("value_net") for k in moved)  # the loss does not reach it
+
+
+class _LearnedExtractor(BaseFeaturesExtractor):
+    def __init__(self, space):
+        super().__init__(space, features_dim=16)
+        self.flat = CombinedExtractor(space)
+        self.linear = torch.nn.Linear(self.flat.features_dim, 16)
+
+    def forward(self, obs):
+        return torch.tanh(self.linear(self.flat(obs)))
+
+
+def test_clone_trains_a_learned_extractor_as_the_evaluate_actions_loop():
+    """An extractor with weights is trained too, so it runs on every minibatch."""
+    torch.set_num_threads(1)
+    venv = make_vec_env(("cog-simple",), True, 2, 0)
+    try:
+        obs, actions = _random_pairs(venv.observation_space)
+
+        def model():
+            torch.manual_seed(0)
+            kw = {"features_extractor_class": _LearnedExtractor, "net_arch": [32]}
+            return PPO("MultiInputPolicy", venv, policy_kwargs=kw, seed=0, device="cpu")
+
+        fresh, fast, ref = model().policy.state_dict(), model(), model()
+        behaviour_clone(fast, obs, actions, epochs=2, seed=5)
+        _reference_clone(ref, obs, actions, epochs=2, seed=5)
+    finally:
+        venv.close()
+    a, b = fast.policy.state_dict(), ref.policy.state_dict()
+    for k in a:
+        assert torch.equal(a[k], b[k]), k
+    key = "features_extractor.linear.weight"
+    assert not torch.equal(a[key], fresh[key])  # the loss reaches the extractor's weights
 
 
 def test_unpriced_steps_go_on_as_priced_ones():

@@ -20,16 +20,15 @@ if TYPE_CHECKING:
 def _safe(sim: Simulator, action: int, margin_m: float) -> bool:
     """True when the move is not blocked and lands clear of every person's current disc.
 
-    The cells along the move are looked up in scalar arithmetic (``kind_at_point``), with the
-    same operations as ``agent_xy + move * k * res`` on arrays, so the same cells."""
+    The cells along the move are looked up as the simulator's move looks them up
+    (``first_blocked``: ``agent_xy + move * (k * res)`` in scalar arithmetic, which for a
+    move of -1, 0 or 1 cell is exactly ``agent_xy + move * k * res`` on arrays)."""
     res = sim.grid.resolution_m
     step = sim.config.agent.step_cells
     dx, dy = _MOVES[action]
     ax, ay = float(sim.agent_xy[0]), float(sim.agent_xy[1])
-    kind_at_point = sim.grid.kind_at_point
-    for k in range(1, step + 1):
-        if kind_at_point(ax + dx * k * res, ay + dy * k * res) != FREE:
-            return False
+    if sim.grid.first_blocked(ax, ay, dx, dy, step) != FREE:
+        return False
     p = sim.agent_xy + KING_MOVES[action] * step * res
     gap = np.hypot(*(sim.crowd.pos - p).T) - sim.config.agent.radius_m - sim.crowd.radius_m
     return bool(len(gap) == 0 or gap.min() > margin_m)

@@ -1,16 +1,19 @@
-"""The helper's step through the shared channel against through the pipe, on training's
-real workload.
+"""How the helper steps, on training's real workload: through the pipe, through the shared
+channel, and through the channel with the people of the next step moved ahead (by the helper
+while the learner runs the policy, by the learner while it waits for the helper: today's
+default on x86).
 
 Usage: .venv/bin/python docs/bench/step_channel.py [STEPS] [ROUNDS]
 (output: docs/bench/step-channel.txt)
 
-Three learners as `sango bench train --policy <shipped model>` builds them: training's with
-its helper stepping through the shared channel (``vec_env.SHARED_STEPS``, the default on x86),
-the same through the pipe (the channel switched off before the helper is forked), and the
-ceiling (SB3 PPO on the trivial env with the same spaces). Each learns STEPS steps in ROUNDS
-rounds, the order rotating each round. Prints per round the env steps per second, the ratio
-to the ceiling, and the microseconds per vector step the learner spends on its own shard and
-then waiting for the helper's reply.
+Four learners as `sango bench train --policy <shipped model>` builds them: training's three
+ways (``vec_env.SHARED_STEPS`` and ``vec_env.STEP_AHEAD`` set before its helper is forked,
+and while it learns: pipe = neither, channel = the first, channel + ahead = both; two envs
+in each process) and the ceiling (SB3 PPO on the trivial env with the same spaces). Each
+learns STEPS steps in ROUNDS rounds, the order rotating each round. Prints per round the env
+steps per second, the ratio to the ceiling, and the microseconds per vector step the learner
+spends on its own shard and then in the helper's reply (the people it moves ahead meanwhile
+are in neither); then the medians.
 """
 
 from __future__ import annotations
@@ -31,6 +34,11 @@ from sango_tools.benchmarks import _Learner, _TrivialDictEnv
 
 MODEL = "sango_policy/sango_policy/models/mosang-eval-grouping.zip"
 MIX = ("env-1", "env-2", "env-3")
+VARIANTS = {  # shared channel, people moved ahead, envs in the learner's process
+    "pipe": (False, False, 2),
+    "channel": (True, False, 2),
+    "channel + ahead": (True, True, 2),
+}
 spent: dict[str, float] = defaultdict(float)
 
 
@@ -58,12 +66,14 @@ def main() -> None:
         return SangoEnv(scenario=MIX[0], scenarios=MIX, **kw)
 
     learners: dict[str, Any] = {}
-    for name, shared in (("channel", True), ("pipe", False)):
-        vec_env.SHARED_STEPS = shared  # read when the helper is forked
-        learners[name] = _Learner(make_env, 4, 2, weights_from=model, shard=vec_env.SangoVecEnv)
+    for name, (shared, ahead, local) in VARIANTS.items():
+        vec_env.SHARED_STEPS, vec_env.STEP_AHEAD = shared, ahead  # the helper reads them now
+        learners[name] = _Learner(
+            make_env, 4, 2, weights_from=model, shard=vec_env.SangoVecEnv, local=local
+        )
         on = learners[name].venv._channels[0] is not None
         assert on == shared, f"{name}: channel {'on' if on else 'off'}"
-    vec_env.SHARED_STEPS = True
+    vec_env.SHARED_STEPS, vec_env.STEP_AHEAD = True, True
     learners["ceiling"] = _Learner(lambda: _TrivialDictEnv(observation_space(obs_cfg, True)), 4, 1)
     # Timers after the helpers are forked: they count the learner's process only.
     _timed(vec_env, "_handle", "shard")
@@ -73,30 +83,31 @@ def main() -> None:
     rows: dict[str, list[tuple[float, float, float]]] = {k: [] for k in order}
     try:
         for r in range(rounds):
-            for name in order[r % 3 :] + order[: r % 3]:
+            for name in order[r % len(order) :] + order[: r % len(order)]:
                 spent.clear()
+                vec_env.STEP_AHEAD = VARIANTS[name][1] if name in VARIANTS else True
                 fps = learners[name].fps(steps)
                 v = steps / 4
                 rows[name].append((fps, spent["shard"] / v * 1e6, spent["wait"] / v * 1e6))
     finally:
         for lr in learners.values():
             lr.close()
-    print(f"{', '.join(MIX)}, 4 envs in 2 processes, {steps} steps a round, {rounds} rounds")
+    print(f"{','.join(MIX)}, 4 envs in 2 processes, {steps} steps a round, {rounds} rounds")
     print("round: learner, env steps/s, ratio to the ceiling, us per vector step on the")
     print("learner's own shard, then waiting for the helper")
     for r in range(rounds):
         ceiling = rows["ceiling"][r][0]
-        for name in ("channel", "pipe"):
+        for name in VARIANTS:
             fps, shard, wait = rows[name][r]
             print(
-                f"  {r + 1}: {name:8s} {fps:7.1f}  {fps / ceiling:.3f}  {shard:6.1f}  {wait:6.1f}"
+                f"  {r + 1}: {name:15s} {fps:7.1f}  {fps / ceiling:.3f}  {shard:6.1f}  {wait:6.1f}"
             )
-        print(f"  {r + 1}: ceiling  {ceiling:7.1f}")
-    for name in ("channel", "pipe"):
+        print(f"  {r + 1}: {'ceiling':15s} {ceiling:7.1f}")
+    for name in VARIANTS:
         ratios = [rows[name][r][0] / rows["ceiling"][r][0] for r in range(rounds)]
         waits = [rows[name][r][2] for r in range(rounds)]
         print(
-            f"median {name:8s} ratio {np.median(ratios):.3f}, "
+            f"median {name:15s} ratio {np.median(ratios):.3f}, "
             f"wait {np.median(waits):.1f} us per vector step"
         )
 

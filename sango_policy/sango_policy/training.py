@@ -41,6 +41,13 @@ class TrainConfig:
         "start's demonstrations; the episodes and demonstrations are the same for any value",
         low=1,
     )
+    learner_envs: int = param(
+        0,
+        "with env_processes > 1, the envs the learner's own process steps, the others split "
+        "evenly over the helpers (0 = all split evenly; at most n_envs - env_processes + 1); "
+        "the episodes are the same for any value",
+        low=0,
+    )
     n_steps: int = param(256, "rollout steps per env per update", low=8)
     batch_size: int = param(256, "minibatch size", low=8)
     n_epochs: int = param(5, "epochs per update", low=1)
@@ -76,6 +83,15 @@ class TrainConfig:
         "models' objective) or 'paper' (equation 1 as published); sango_policy.reward",
         choices=("social", "paper"),
     )
+
+    def local_envs(self) -> int | None:
+        """The envs training steps in the learner's process: ``learner_envs``, at most what
+        leaves one env for each helper (``env_processes`` is capped at ``n_envs`` too); None
+        for an even split."""
+        procs = min(self.env_processes, self.n_envs)
+        if procs == 1:
+            return self.n_envs
+        return min(self.learner_envs, self.n_envs - procs + 1) if self.learner_envs else None
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
@@ -212,10 +228,12 @@ def make_vec_env(
     sim_overrides: dict[str, Any] | None = None,
     env_processes: int = 1,
     observation: ObservationConfig | None = None,
+    learner_envs: int | None = None,
 ) -> Any:
     """``n_envs`` SANGO envs in ``env_processes`` processes, each process's envs stepped and
     observed together (:class:`~sango_policy.vec_env.SangoVecEnv`, which also reports
-    Monitor's episode returns and lengths)."""
+    Monitor's episode returns and lengths); ``learner_envs`` of them in this process (default:
+    an even split)."""
     from .env import SangoEnv
     from .vec_env import SangoVecEnv, sharded_vec_env
 
@@ -234,7 +252,9 @@ def make_vec_env(
 
         return _make
 
-    return sharded_vec_env([factory(i) for i in range(n_envs)], env_processes, SangoVecEnv)
+    return sharded_vec_env(
+        [factory(i) for i in range(n_envs)], env_processes, SangoVecEnv, learner_envs
+    )
 
 
 def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None = None) -> Any:
@@ -325,6 +345,7 @@ def train(
         sim_overrides,
         env_processes=min(cfg.env_processes, cfg.n_envs),
         observation=obs_cfg,
+        learner_envs=cfg.local_envs(),
     )
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)

@@ -75,6 +75,10 @@ class WorkerError(PolicyError):
     """An env raised in a helper process (the message carries its traceback), or a helper died."""
 
 
+STEP_AHEAD = True
+"""Whether a helper moves its envs' people of the next step while the learner runs the policy,
+and the learner its own envs' while it waits for a helper (:meth:`SangoVecEnv.step_ahead`;
+a helper reads it when it is forked)."""
 SLAB_BYTES = 1 << 20
 """Each helper's shared step channel (:class:`_StepChannel`); a reply that does not fit goes
 through the pipe instead."""
@@ -123,6 +127,10 @@ class _StepChannel:
         self.actions[:] = actions
         self.seq += 1
         self.hdr[0] = self.seq
+
+    def answered(self) -> bool:
+        """Whether the helper has answered the last :meth:`post` (through the slab or not)."""
+        return bool(self.hdr[1] == self.seq)
 
     def reply(self, remote: Any, layout: dict[str, tuple[int, int]]) -> Any:
         """The helper's reply to the last :meth:`post` (``None``: it is in the pipe)."""
@@ -243,6 +251,7 @@ def _helper(
         return
     remote.send(("ok", layout if channel is not None else None))
     prepare = getattr(venv, "prepare_one", None)
+    ahead = getattr(venv, "step_ahead", None) if STEP_AHEAD else None
     while True:
         try:
             cmd, data = _next_command(remote, channel, prepare)
@@ -251,6 +260,8 @@ def _helper(
         if cmd == "shared step":
             assert channel is not None
             channel.answer(venv, remote)
+            if ahead is not None:
+                ahead()
             continue
         if cmd == "close":
             venv.close()
@@ -261,6 +272,9 @@ def _helper(
             remote.send(("ok", out))
         except Exception:  # the command failed, or its result cannot be pickled
             remote.send(("error", traceback.format_exc()))
+            continue
+        if ahead is not None and cmd in ("step", "reset"):
+            ahead()
 
 
 def _split(n: int, parts: int) -> list[range]:
@@ -273,14 +287,15 @@ def sharded_vec_env(
     env_fns: Sequence[Callable[[], Any]],
     processes: int,
     shard: Callable[[list[Callable[[], Any]]], Any] | None = None,
+    local: int | None = None,
 ) -> Any:
     """``shard(env_fns)`` for one process, a :class:`ShardedVecEnv` of such shards for more.
     ``shard``: the VecEnv that steps one process's envs (default ``DummyVecEnv``, for any
-    env; :class:`SangoVecEnv` for SANGO envs)."""
+    env; :class:`SangoVecEnv` for SANGO envs); ``local``: see :class:`ShardedVecEnv`."""
     shard = shard or DummyVecEnv
     if processes == 1:
         return shard(list(env_fns))
-    return ShardedVecEnv(env_fns, processes, shard)
+    return ShardedVecEnv(env_fns, processes, shard, local)
 
 
 class ObservationRows(dict):  # type: ignore[type-arg]
@@ -383,6 +398,19 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
                 v[ended] = fresh[k]
         return obs, rews, dones, infos
 
+    def step_ahead(self) -> None:
+        """Move every env's people of the next step now where they ignore the robot
+        (:meth:`~sango_sim.simulator.Simulator.step_ahead`): a helper does it while the learner
+        runs the policy, so that the next step's actions find less left to do. The episodes are
+        the same (tests/policy compare them)."""
+        while self.step_ahead_one():
+            pass
+
+    def step_ahead_one(self) -> bool:
+        """:meth:`step_ahead` for one env (the first not done yet); False when none is left
+        (the learner does it piece by piece while it waits for a helper)."""
+        return any(env.world.sim.step_ahead() for env in self.envs)
+
     def prepare_one(self) -> bool:
         """Start one env's next episode ahead (:meth:`SangoEnv.prepare_next`), the env with
         the fewest first; False when every env has PREPARE_AHEAD prepared."""
@@ -421,18 +449,30 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
 
 class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     """``len(env_fns)`` envs in ``processes`` shards: the first stepped in this process, the
-    others by forked helpers (Linux ``fork``; the factories are inherited, not pickled)."""
+    others by forked helpers (Linux ``fork``; the factories are inherited, not pickled).
+    ``local``: the envs of the first shard (the rest split evenly over the helpers); default,
+    an even split of all of them."""
 
     def __init__(
         self,
         env_fns: Sequence[Callable[[], Any]],
         processes: int,
         shard: Callable[[list[Callable[[], Any]]], Any] = DummyVecEnv,
+        local: int | None = None,
     ) -> None:
         n = len(env_fns)
         if not 1 <= processes <= n:
             raise PolicyError(f"train.env_processes must be in 1..{n} (the envs), got {processes}")
-        self._shards = _split(n, processes)
+        if local is None:
+            self._shards = _split(n, processes)
+        elif not 1 <= local <= n - processes + 1:
+            raise PolicyError(
+                f"train.learner_envs must be in 1..{n - processes + 1} ({n} envs, one for each "
+                f"of {processes - 1} helpers), got {local}"
+            )
+        else:
+            rest = _split(n - local, processes - 1)
+            self._shards = [range(local)] + [range(r.start + local, r.stop + local) for r in rest]
         ctx = mp.get_context("fork")
         self._remotes: list[Any] = []
         self._procs: list[Any] = []
@@ -537,6 +577,11 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             raise err
         return results
 
+    @property
+    def local_envs(self) -> int:
+        """The envs stepped in this process (the first shard)."""
+        return len(self._shards[0])
+
     def _per_env(self, cmd: str, make: Callable[[list[int]], Any], indices: Any) -> list[Any]:
         """A per-env query (get_attr, env_method, ...), answered in the order asked for."""
         targets = self._targets(indices)
@@ -576,8 +621,14 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             results.append(_handle(self._local, "step", acts[0]))
         except Exception as e:
             err = e
+        ahead = getattr(self._local, "step_ahead_one", None) if STEP_AHEAD else None
         for c, remote in zip(chans, self._remotes, strict=True):  # every reply, as in _run
             try:
+                if ahead is not None and err is None:
+                    # Waiting for the helper: move this process's people ahead meanwhile, so
+                    # its next shard has less to do (one env at a time, while none answered).
+                    while not c[0].answered() and ahead():  # type: ignore[index]
+                        pass
                 out = c[0].reply(remote, c[1])  # type: ignore[index]
                 results.append(self._reply(remote) if out is None else out)
             except Exception as e:

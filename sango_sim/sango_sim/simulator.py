@@ -224,6 +224,12 @@ class Simulator:
         )
         return info
 
+    def step_ahead(self) -> bool:
+        """Move the people of the next :meth:`step` now when they ignore the robot
+        (:meth:`Crowd.step_ahead`); the state shown stays this step's and the next step is
+        the same. False when there is nothing to do ahead."""
+        return self.crowd.step_ahead(self.config.dt_s)
+
     @property
     def agent_vel(self) -> NDArray[np.float64]:
         """The robot's velocity (m/s): its last move / dt (zero right after a reset)."""

@@ -108,14 +108,17 @@ def _through_pipe_or_channel(sh, replies_by_pipe):
 
 
 @pytest.mark.parametrize(
-    ("slab", "dtype", "by_pipe"),
+    ("slab", "dtype", "by_pipe", "local"),
     [
-        (None, np.int64, False),  # SB3's actions: the shared channel
-        (None, np.int32, True),  # other actions: the pipe
-        ("small", np.int64, True),  # replies too big for the slab: the pipe
+        (None, np.int64, False, None),  # SB3's actions: the shared channel
+        (None, np.int64, False, 1),  # two envs in the helper (train.learner_envs = 1)
+        (None, np.int32, True, None),  # other actions: the pipe
+        ("small", np.int64, True, None),  # replies too big for the slab: the pipe
     ],
 )
-def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe) -> None:
+def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe, local) -> None:
+    """The helper steps through the shared channel, or the pipe, and moves its people ahead
+    between steps: the episodes are the same."""
     from sango_policy import vec_env
 
     if not vec_env.SHARED_STEPS:
@@ -127,7 +130,7 @@ def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe) -> None:
         arrays = 4 * 8 + 8 + 4 * columns + 4 + 1  # header, action, row, reward, done
         monkeypatch.setattr(vec_env, "SLAB_BYTES", arrays + 16)
     ref = DummyVecEnv([lambda: Monitor(_env()) for _ in range(3)])
-    sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv)
+    sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv, local)
     piped: list[int] = []
     try:
         assert sh._channels[0] is not None

@@ -80,6 +80,26 @@ def test_more_processes_than_envs_is_refused_by_the_vec_env_not_the_config() -> 
         ShardedVecEnv(_fns(2), 3)
 
 
+def test_learner_envs_choose_the_first_shard_and_the_helpers_share_the_rest() -> None:
+    fns = [_Explodes] * 5
+    for local, shards in ((1, [1, 2, 2]), (3, [3, 1, 1])):
+        sh = ShardedVecEnv(fns, 3, local=local)
+        try:
+            assert [len(r) for r in sh._shards] == shards
+            assert [i for r in sh._shards for i in r] == list(range(5))
+            assert sh.reset().shape == (5, 2)
+        finally:
+            sh.close()
+    for bad in (0, 4):
+        with pytest.raises(PolicyError, match=r"train\.learner_envs must be in 1\.\.3"):
+            ShardedVecEnv(fns, 3, local=bad)
+    # Training caps the value at what leaves each helper an env.
+    assert TrainConfig(n_envs=4, env_processes=2, learner_envs=5).local_envs() == 3
+    assert TrainConfig(n_envs=4, env_processes=1, learner_envs=1).local_envs() == 4
+    assert TrainConfig(n_envs=2, env_processes=3, learner_envs=2).local_envs() == 1
+    assert TrainConfig(n_envs=4).local_envs() is None  # the default: an even split
+
+
 class _Counting(gym.Env):
     """Ends every episode after 3 steps; reset_info counts the resets."""
 

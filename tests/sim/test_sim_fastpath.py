@@ -13,6 +13,7 @@ from scipy import ndimage
 
 from sango_sim import kernels
 from sango_sim.config import LidarConfig
+from sango_sim.params import override
 from sango_sim.planning.flow import _OFFS, _STEP, FlowField
 from sango_sim.scenarios import get_scenario
 from sango_sim.sensors import Lidar
@@ -235,3 +236,49 @@ def test_standing_people_move_as_with_zero_velocity() -> None:
     )
     assert new.tobytes() == want[0].tobytes() and v.tobytes() == want[1].tobytes()
     assert wd2.tobytes() == wd.tobytes() and wu2.tobytes() == wu.tobytes()
+
+
+@pytest.mark.parametrize("name", ["env-1", "env-3", "cog-complex"])
+def test_people_stepped_ahead_move_and_draw_as_stepped_in_turn(name: str) -> None:
+    """Simulator.step_ahead moves the people of the next step early (the helper does it while
+    the learner runs the policy): what each step shows, and every draw, are unchanged."""
+    cfg = get_scenario(name).config
+    assert not cfg.people.react_to_robot
+    plain, early = Simulator(cfg, seed=3), Simulator(cfg, seed=3)
+    actions = np.random.default_rng(0).integers(0, 9, 80)
+    for a in actions:
+        pos, vel = early.crowd.pos.copy(), early.crowd.vel.copy()
+        assert early.step_ahead()
+        assert not early.step_ahead()  # once per step
+        assert early.crowd.pos.tobytes() == pos.tobytes()  # still this step's people
+        assert early.crowd.vel.tobytes() == vel.tobytes()
+        want, got = plain.step(int(a)), early.step(int(a))
+        assert vars(got).keys() == vars(want).keys()
+        for k, v in vars(want).items():
+            assert np.asarray(getattr(got, k)).tobytes() == np.asarray(v).tobytes(), k
+        assert early.crowd.pos.tobytes() == plain.crowd.pos.tobytes()
+        assert early.last_scan.tobytes() == plain.last_scan.tobytes()
+        if want.reached_goal or want.timeout:
+            plain.reset()
+            early.reset()
+    assert early.rng.bit_generator.state == plain.rng.bit_generator.state
+
+
+def test_people_who_react_to_the_robot_are_not_stepped_ahead() -> None:
+    cfg = override(get_scenario("cog-simple").config, {"people": {"react_to_robot": True}})
+    sim = Simulator(cfg, seed=1)
+    assert not sim.step_ahead()
+
+
+def test_a_step_worked_out_ahead_raises_at_the_step(monkeypatch) -> None:
+    sim = Simulator(get_scenario("cog-simple").config, seed=1)
+    pos = sim.crowd.pos.copy()
+
+    def boom(h: float) -> None:
+        raise RuntimeError("the people's step failed")
+
+    monkeypatch.setattr(sim.crowd, "_substep", boom)
+    assert sim.step_ahead()  # the failure is kept for the step it belongs to
+    assert sim.crowd.pos.tobytes() == pos.tobytes()
+    with pytest.raises(RuntimeError, match="people's step failed"):
+        sim.step(0)

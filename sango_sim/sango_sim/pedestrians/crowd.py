@@ -54,6 +54,8 @@ class Crowd:
         self.n = n
         self.pos = np.zeros((n, 2))
         self.vel = np.zeros((n, 2))
+        self._ahead: tuple[float, NDArray[np.float64], NDArray[np.float64]] | Exception | None
+        self._ahead = None  # the next step worked out ahead (step_ahead)
         self.speed = np.zeros(n)
         self.model = np.zeros(n, dtype=np.int64)
         self.group_of = np.full(n, -1, dtype=np.int64)
@@ -301,6 +303,15 @@ class Crowd:
         With ``cfg.react_to_robot``, SFM and ORCA people avoid a robot at ``robot_xy`` moving
         at ``robot_vel`` (held for the whole step); noisy-A* people ignore it, as they ignore
         each other."""
+        if self._ahead is not None:
+            ahead = self._ahead
+            self._ahead = None
+            if isinstance(ahead, Exception):
+                raise ahead  # what this step raised when it was worked out ahead
+            ahead_dt, self.pos, self.vel = ahead
+            if ahead_dt != dt_s:
+                raise AssertionError(f"Crowd: stepped ahead by {ahead_dt} s, then asked {dt_s} s")
+            return
         if self.n == 0:
             return
         self._robot = None
@@ -311,6 +322,26 @@ class Crowd:
         h = dt_s / n_sub
         for _ in range(n_sub):
             self._substep(h)
+
+    def step_ahead(self, dt_s: float) -> bool:
+        """Work out the next :meth:`step` of ``dt_s`` now, while ``pos`` and ``vel`` still show
+        this one, when the people ignore the robot (without ``cfg.react_to_robot`` their step
+        does not depend on it): the next ``step`` then only shows the result. The people move
+        exactly as they would have, and draw the same numbers in the same order, provided
+        nothing else draws from ``rng`` in between (the simulator draws from it at resets
+        only, and a reset makes a new crowd). A helper process that steps envs does this while
+        the learner runs the policy (:mod:`sango_policy.vec_env`). False when the people react
+        to the robot or the next step is worked out already."""
+        if self.cfg.react_to_robot or self._ahead is not None:
+            return False
+        pos, vel = self.pos, self.vel
+        try:
+            self.step(dt_s)
+            self._ahead = (dt_s, self.pos, self.vel)
+        except Exception as exc:  # raised by the next step, where it belongs
+            self._ahead = exc
+        self.pos, self.vel = pos, vel
+        return True
 
     def _substep(self, h: float) -> None:
         cfg = self.cfg

@@ -120,15 +120,17 @@ class _Learner:
         env_processes: int,
         weights_from: Any = None,
         shard: Any = None,
+        local: int | None = None,
     ) -> None:
         """``weights_from``: a loaded PPO whose policy weights the learner starts from (so its
         episodes are a trained agent's, as in training after the warm start); ``shard``: the
-        VecEnv of one process's envs (default SB3's DummyVecEnv; training's is SangoVecEnv)."""
+        VecEnv of one process's envs (default SB3's DummyVecEnv; training's is SangoVecEnv);
+        ``local``: the envs in the learner's process (default an even split)."""
         from sango_policy.training import TrainConfig, make_ppo
         from sango_policy.vec_env import sharded_vec_env
 
         c = TrainConfig()
-        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard)
+        self.venv = sharded_vec_env([make_env for _ in range(n_envs)], env_processes, shard, local)
         try:
             self.model = make_ppo(self.venv, c, seed=0)
             if weights_from is not None:
@@ -251,8 +253,14 @@ def bench_train(
     from sango_policy.vec_env import SangoVecEnv
 
     train = _Learner(
-        make_env, cfg.n_envs, cfg.env_processes, weights_from=model, shard=SangoVecEnv
+        make_env,
+        cfg.n_envs,
+        cfg.env_processes,
+        weights_from=model,
+        shard=SangoVecEnv,
+        local=cfg.local_envs() if cfg.env_processes > 1 else None,
     )
+    local_envs = getattr(train.venv, "local_envs", cfg.n_envs)
     try:
         ceiling = _Learner(lambda: _TrivialDictEnv(space), cfg.n_envs, 1)
         try:
@@ -282,6 +290,7 @@ def bench_train(
         "reset_share": round(env_only["reset_share"], 3),
         "mean_episode_steps": round(env_only["mean_episode_steps"], 1),
         "env_processes": cfg.env_processes,
+        "learner_envs": local_envs,
         "rounds": [
             {k: round(v, 3 if k == "ratio" else 1) for k, v in x.items()} for x in per_round
         ],

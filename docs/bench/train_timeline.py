@@ -7,7 +7,8 @@ Two learners as `sango bench train` builds them: training's (the env-1..3 mix, 4
 processes, the learner starting from the shipped model's weights, so episodes are a trained
 agent's) and the ceiling's (SB3 PPO on the trivial env with the same spaces). Each is timed
 learning STEPS steps in ROUNDS interleaved rounds, with timers around the policy's forward
-pass, the PPO update, the learner's own shard of envs and the wait for the helper's shard.
+pass, the PPO update, the learner's own shard of envs, the wait for the helper's shard and
+the people the learner moves a step ahead while it waits (vec_env.SangoVecEnv.step_ahead).
 Prints microseconds per env step (median over rounds); "other" is the rest of SB3's rollout
 loop (buffers, callbacks). A second table times the policy's forward pass on one batch of
 observations with the cache warm and with an env step run between calls.
@@ -51,11 +52,19 @@ def _timed(owner: Any, name: str, label: str) -> None:
     setattr(owner, name, wrapper)
 
 
-ROWS = ("policy forward", "PPO update", "learner's shard of envs", "waiting for the helper")
+ROWS = (
+    "policy forward",
+    "PPO update",
+    "learner's shard of envs",
+    "waiting for the helper",
+    "people ahead, while waiting",
+)
 _timed(policies.ActorCriticPolicy, "forward", ROWS[0])
 _timed(PPO, "train", ROWS[1])
 _timed(vec_env, "_handle", ROWS[2])  # in the learner's process: its own shard
-_timed(vec_env.ShardedVecEnv, "_reply", ROWS[3])
+_timed(vec_env.ShardedVecEnv, "_reply", ROWS[3])  # a reply through the pipe
+_timed(vec_env._StepChannel, "reply", ROWS[3])  # through the shared channel
+_timed(vec_env.SangoVecEnv, "step_ahead_one", ROWS[4])  # the learner's, while it waits
 
 
 def make_env() -> Any:
@@ -98,9 +107,10 @@ def main() -> int:
     ratios = [c["all of it"] / t["all of it"] for t, c in zip(per["training"], per["ceiling"])]
     print(f"  ratio (ceiling time / training time), median: {np.median(ratios):.3f}")
     print("  (the medians of the rows are not each from one round; the rounds:)")
-    print("  round: training all of it, its envs' part (shard + wait), ceiling all of it, ratio")
+    print("  round: training all of it, its envs' part (shard + wait + people ahead), ceiling all")
+    print("  of it, ratio")
     for r, (t, c) in enumerate(zip(per["training"], per["ceiling"], strict=True)):
-        envs = t[ROWS[2]] + t[ROWS[3]]
+        envs = t[ROWS[2]] + t[ROWS[3]] + t[ROWS[4]]
         print(
             f"  {r + 1}: {t['all of it']:.1f}, {envs:.1f}, {c['all of it']:.1f}, "
             f"{c['all of it'] / t['all of it']:.3f}"

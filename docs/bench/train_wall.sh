@@ -4,6 +4,11 @@
 # Usage (repository root, after make setup):
 #   bash docs/bench/train_wall.sh BEFORE_REV AFTER_REV [STEPS] [EXTRA sango train ARGS...]
 # e.g. bash docs/bench/train_wall.sh 2454933 HEAD 300000
+#      ALONE=1 CONFIG=docs/bench/social-two-processes.yaml \
+#        bash docs/bench/train_wall.sh 8865a2b HEAD 300000
+# CONFIG (default docs/results/social/social.yaml) is the training config; with ALONE=1 the
+# two runs go one after the other (before first), each with the whole machine, as a run that
+# steps its envs in two processes needs.
 #
 # Each commit is exported (git archive) to its own temporary directory with its own numba
 # cache, primed by a 2,048-step run (every kernel compiled), then the two runs of
@@ -40,21 +45,28 @@ timed() {  # name, then extra train arguments: one timed run, its start and end 
   local name="$1"; shift
   local dir="$WORK/$name"
   date +%s.%N > "$dir/start_s"
-  run_in "$name" train --no-progress --seed 0 --config docs/results/social/social.yaml \
+  run_in "$name" train --no-progress --seed 0 --config "$CONFIG" \
     --out "$dir/run" --scenario env-1,env-2,env-3 --steps "$STEPS" "$@" > "$dir/train.log" 2>&1
   date +%s.%N > "$dir/end_s"
 }
+CONFIG="${CONFIG:-docs/results/social/social.yaml}"
+CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"  # the checkout's file
 setup before "$BEFORE"
 setup after "$AFTER"
-timed before "$@" &
-timed after "$@" &
-wait
-"$PY" - "$WORK" "$(git rev-parse --short "$BEFORE")" "$(git rev-parse --short "$AFTER")" "$STEPS" <<'EOF'
+if [ "${ALONE:-0}" = 1 ]; then
+  timed before "$@"
+  timed after "$@"
+else
+  timed before "$@" &
+  timed after "$@" &
+  wait
+fi
+"$PY" - "$WORK" "$(git rev-parse --short "$BEFORE")" "$(git rev-parse --short "$AFTER")" "$STEPS" "${ALONE:-0}" "$CONFIG" <<'EOF'
 import json, os, sys
 import torch
 from sango_policy.agents.ppo import load_ppo
-work, before, after, steps = sys.argv[1:]
-out = {"steps": int(steps)}
+work, before, after, steps, alone, config = sys.argv[1:]
+out = {"steps": int(steps), "config": os.path.relpath(config), "side_by_side": alone != "1"}
 for name, rev in (("before", before), ("after", after)):
     d = os.path.join(work, name)
     t0, t1 = (float(open(os.path.join(d, f)).read()) for f in ("start_s", "end_s"))

@@ -169,6 +169,7 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     tr = json.loads(out.read_text())
     assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
     assert tr["env_processes"] == 2  # training's default: the envs stepped on both cores
+    assert tr["learner_envs"] == 2  # and split evenly
     rounds = tr["rounds"]
     assert len(rounds) == 3
     for x in rounds:  # each round's ratio is of its own unrounded rates (printed to 0.1)
@@ -182,6 +183,8 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     "args, name",
     [(("sim", "--steps", "0"), "--steps"), (("train", "--steps", "-3"), "--steps"),
      (("train", "--env-processes", "9"), "--env-processes"),
+     (("train", "--learner-envs", "4"), "--learner-envs"),
+     (("train", "--learner-envs", "-1"), "--learner-envs"),
      (("train", "--rounds", "0"), "--rounds"),
      (("ros", "--cycles", "0"), "--cycles"), (("ros", "--dynamic", "-1"), "--dynamic")],
 )  # fmt: skip

@@ -201,6 +201,7 @@ def bench_train(
     env_processes: int | None = None,
     rounds: int = 3,
     policy: str | None = None,
+    learner_envs: int | None = None,
 ) -> dict[str, Any]:
     """End-to-end PPO env steps/s on the scenario(s) and on the trivial env (the ceiling); also
     training's envs alone in one process (``env_only_fps``), with the share of their time in
@@ -216,9 +217,10 @@ def bench_train(
     The two learners are built once and timed in ``rounds`` interleaved rounds of ``steps``
     steps each (the order alternates), so a slow spell of this shared machine hits both:
     ``ratio`` is the median of the rounds' ratios, the rates are medians, and ``rounds`` lists
-    every round. The scenario's envs are stepped by ``env_processes`` processes (default:
-    training's); the trivial env always runs in the learner's process, SB3's fastest case,
-    so the ratio is not flattered by pipe overhead on the ceiling."""
+    every round. The scenario's envs are stepped by ``env_processes`` processes,
+    ``learner_envs`` of them in the learner's (defaults: training's); the trivial env always
+    runs in the learner's process, SB3's fastest case, so the ratio is not flattered by pipe
+    overhead on the ceiling."""
     from sango_policy.env import SangoEnv
     from sango_policy.observation import ObservationConfig, observation_space
     from sango_policy.reward import RewardConfig, reward_preset
@@ -226,7 +228,13 @@ def bench_train(
 
     if rounds < 1 or steps < 1:
         raise ValueError(f"bench train: rounds and steps must be >= 1, got {rounds} and {steps}")
-    cfg = TrainConfig() if env_processes is None else TrainConfig(env_processes=env_processes)
+    cfg = TrainConfig()
+    if env_processes is not None or learner_envs is not None:
+        cfg = replace(
+            cfg,
+            env_processes=cfg.env_processes if env_processes is None else env_processes,
+            learner_envs=cfg.learner_envs if learner_envs is None else learner_envs,
+        )
     names = tuple(n for n in scenario.split(",") if n)
     for n in names:
         get_scenario(n)

@@ -48,6 +48,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         default=None,
         help="processes stepping the envs (default: train.env_processes)",
     )
+    t.add_argument(
+        "--learner-envs",
+        type=int,
+        default=None,
+        help="envs in the learner's process, the rest split over the helpers (default: "
+        "train.learner_envs, 0 = an even split)",
+    )
     t.add_argument("--json", default=None)
     t.set_defaults(run=run_train)
     r = bsub.add_parser("ros", help="closed-loop latency of the three-node graph")
@@ -99,10 +106,23 @@ def run_train(args: argparse.Namespace) -> int:
     n_envs = TrainConfig().n_envs
     if args.env_processes is not None and not 1 <= args.env_processes <= n_envs:
         raise UsageError(f"--env-processes must be in 1..{n_envs}, got {args.env_processes}")
+    procs = TrainConfig().env_processes if args.env_processes is None else args.env_processes
+    if args.learner_envs is not None and not 0 <= args.learner_envs <= n_envs - procs + 1:
+        raise UsageError(
+            f"--learner-envs must be in 0..{n_envs - procs + 1} ({n_envs} envs in {procs} "
+            f"processes), got {args.learner_envs}"
+        )
     if args.policy is not None and not Path(args.policy).is_file():
         raise UsageError(f"--policy {args.policy}: model file not found")
     return _emit(
-        bench_train(args.scenario, args.steps, args.env_processes, args.rounds, args.policy),
+        bench_train(
+            args.scenario,
+            args.steps,
+            args.env_processes,
+            args.rounds,
+            args.policy,
+            learner_envs=args.learner_envs,
+        ),
         args.json,
     )
 

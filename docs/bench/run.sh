@@ -20,6 +20,10 @@ M=sango_policy/sango_policy/models/mosang-eval-grouping.zip
 .venv/bin/python docs/bench/forward_parts.py > "$B/forward-parts.txt"
 bash docs/bench/rounds.sh e060194 5 train --scenario env-1,env-2,env-3 --policy "$M" --rounds 1 > "$B/train-mix-shipped-rounds.json"  # against the third session's end
 bash docs/bench/rounds.sh e060194 5 train --scenario cog-complex --rounds 1 > "$B/train-cog-complex-rounds.json"
+bash docs/bench/rounds.sh 8865a2b 5 train --scenario env-1,env-2,env-3 --policy "$M" --rounds 1 > "$B/train-mix-shipped-rounds-8865a2b.json"  # the fifth session against the fourth's end
+bash docs/bench/rounds.sh 8865a2b 5 train --scenario cog-complex --rounds 1 > "$B/train-cog-complex-rounds-8865a2b.json"
+bash docs/bench/rounds.sh 8865a2b 5 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds-8865a2b.json"
+.venv/bin/python docs/bench/step_channel.py 8192 5 > "$B/step-channel.txt"
 .venv/bin/python docs/bench/glue_share.py env-1,env-2,env-3 4000 --policy "$M" > "$B/glue-share.txt"
 .venv/bin/python docs/bench/glue_share.py cog-complex 5000 >> "$B/glue-share.txt"
 .venv/bin/python docs/bench/reset_cost.py 2454933 3 > "$B/reset-cost.txt"  # against the commit before the batched core
@@ -29,6 +33,9 @@ bash docs/bench/rounds.sh e060194 5 train --scenario cog-complex --rounds 1 > "$
 .venv/bin/python docs/bench/prepare_ahead.py > "$B/prepare-ahead.txt"
 bash docs/bench/train_wall.sh 2454933 HEAD 300000 > "$B/train-wall-300k.json"  # ~10 minutes
 bash docs/bench/train_wall.sh e060194 HEAD 300000 > "$B/train-wall-300k-e060194.json"  # ~6 minutes
+bash docs/bench/train_wall.sh 8865a2b HEAD 300000 > "$B/train-wall-300k-8865a2b.json"  # ~7 minutes
+ALONE=1 CONFIG=docs/bench/social-two-processes.yaml bash docs/bench/train_wall.sh 8865a2b HEAD 300000 > "$B/train-wall-300k-two-processes-8865a2b.json"  # ~14 minutes
+rm -rf "$B/train-30k/8865a2b-rounds" && bash docs/bench/warm_start_rounds.sh 8865a2b 2 "$B/train-30k/8865a2b-rounds"  # ~4 minutes
 rm -rf "$B/train-30k/e060194-rounds" && bash docs/bench/warm_start_rounds.sh e060194 2 "$B/train-30k/e060194-rounds"  # ~3 minutes
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor events --json "$B/ros-events.json"
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"

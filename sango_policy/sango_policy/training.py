@@ -37,15 +37,17 @@ class TrainConfig:
     env_processes: int = param(
         2,
         "processes that step the envs, the learner's included (1 = all in the learner's; "
-        "the envs are split evenly, at most one process per env), and that collect the warm "
+        "the envs are split evenly unless learner_envs says otherwise, at most one process "
+        "per env), and that collect the warm "
         "start's demonstrations; the episodes and demonstrations are the same for any value",
         low=1,
     )
     learner_envs: int = param(
         0,
         "with env_processes > 1, the envs the learner's own process steps, the others split "
-        "evenly over the helpers (0 = all split evenly; at most n_envs - env_processes + 1); "
-        "the episodes are the same for any value",
+        "evenly over the helpers (0 = all split evenly; a larger value than "
+        "n_envs - env_processes + 1 is capped there, leaving each helper an env); the "
+        "episodes are the same for any value",
         low=0,
     )
     n_steps: int = param(256, "rollout steps per env per update", low=8)
@@ -253,7 +255,7 @@ def make_vec_env(
         return _make
 
     return sharded_vec_env(
-        [factory(i) for i in range(n_envs)], env_processes, SangoVecEnv, learner_envs
+        [factory(i) for i in range(n_envs)], env_processes, SangoVecEnv, learner_envs or None
     )
 
 

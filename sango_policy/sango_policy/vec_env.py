@@ -21,8 +21,8 @@ matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
 - both sides poll in a short busy loop before they block: waking a halted vCPU makes a
   blocking pipe round trip cost 56-170 us here, a polled one 31-59 us
   (``docs/bench/pipe_latency.py``, output in ``docs/bench/pipe-latency.txt``; it varies from
-  run to run). A helper idle for more than ``SPIN_S`` sleeps, so it does not burn a core
-  through a PPO update.
+  run to run). A helper idle for more than ``SPIN_S`` sleeps, waking every millisecond to
+  look at its channel, so it does not burn a core through a PPO update.
 
 Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
 so training with any number of processes gives the same episodes (tests/policy check it).
@@ -163,26 +163,32 @@ class _StepChannel:
             out = _handle(venv, "step", self.actions.copy())
             obs = out[0]
             meta = pickle.dumps((out[3], out[4]), protocol=pickle.HIGHEST_PROTOCOL)
-            fits = (
+            if (
                 isinstance(obs, ObservationRows)
                 and obs.rows.shape == self.rows.shape
                 and self.meta_at + len(meta) <= len(self.slab)
-            )
-        except Exception:
+            ):
+                self.rows[:] = obs.rows
+                self.rews[:] = out[1]
+                self.dones[:] = out[2]
+                self.slab[self.meta_at : self.meta_at + len(meta)] = meta
+                self.hdr[2] = len(meta)
+            else:
+                self.hdr[2] = _IN_PIPE
+                remote.send(("ok", out))
+        except Exception:  # the step failed, or its reply could not be written or sent
             self.hdr[2] = _IN_PIPE
             remote.send(("error", traceback.format_exc()))
-            self.hdr[1] = self.seq
-            return
-        if fits:
-            self.rows[:] = obs.rows
-            self.rews[:] = out[1]
-            self.dones[:] = out[2]
-            self.slab[self.meta_at : self.meta_at + len(meta)] = meta
-            self.hdr[2] = len(meta)
-        else:
-            self.hdr[2] = _IN_PIPE
-            remote.send(("ok", out))
         self.hdr[1] = self.seq
+
+
+def _channel(slab: mmap.mmap, n: int, layout: dict[str, tuple[int, int]]) -> _StepChannel | None:
+    """The step channel of a helper's ``n`` envs over ``slab``; None when their arrays do not
+    fit it (the helper then steps by pipe; both sides decide alike)."""
+    try:
+        return _StepChannel(slab, n, max(b for _, b in layout.values()))
+    except PolicyError:
+        return None
 
 
 def _next_command(
@@ -245,7 +251,7 @@ def _helper(
         venv = shard(fns)
         layout = getattr(venv, "layout", None)
         if slab is not None and layout is not None:
-            channel = _StepChannel(slab, len(fns), max(b for _, b in layout.values()))
+            channel = _channel(slab, len(fns), layout)
     except Exception:
         remote.send(("error", traceback.format_exc()))
         return
@@ -463,12 +469,14 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         n = len(env_fns)
         if not 1 <= processes <= n:
             raise PolicyError(f"train.env_processes must be in 1..{n} (the envs), got {processes}")
-        if local is None:
+        if local is None or (processes == 1 and local == n):
             self._shards = _split(n, processes)
-        elif not 1 <= local <= n - processes + 1:
+        elif processes == 1 or not 1 <= local <= n - processes + 1:
             raise PolicyError(
-                f"train.learner_envs must be in 1..{n - processes + 1} ({n} envs, one for each "
-                f"of {processes - 1} helpers), got {local}"
+                f"train.learner_envs must be {n} with one process, got {local}"
+                if processes == 1
+                else f"train.learner_envs must be in 1..{n - processes + 1} ({n} envs, one "
+                f"for each of {processes - 1} helpers), got {local}"
             )
         else:
             rest = _split(n - local, processes - 1)
@@ -496,12 +504,9 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 self._procs.append(p)
             self._local = shard([env_fns[i] for i in self._shards[0]])
             for r, sl, slab in zip(self._remotes, self._shards[1:], self._slabs, strict=True):
-                layout = self._reply(r)
-                self._channels.append(
-                    None
-                    if layout is None or slab is None
-                    else (_StepChannel(slab, len(sl), max(b for _, b in layout.values())), layout)
-                )
+                layout = self._reply(r)  # None: the helper steps by pipe
+                chan = None if layout is None or slab is None else _channel(slab, len(sl), layout)
+                self._channels.append(None if chan is None else (chan, layout))
         except BaseException:
             self.close()  # no helper outlives a failed construction
             raise

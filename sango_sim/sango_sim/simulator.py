@@ -112,6 +112,8 @@ class Simulator:
     def reset(self, seed: int | None = None) -> StepInfo:
         """New episode; same seed, same world, people and trajectories."""
         cfg = self.config
+        if hasattr(self, "crowd"):  # a step worked out ahead (step_ahead) is not taken
+            self.crowd.discard_ahead()
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.episode += 1

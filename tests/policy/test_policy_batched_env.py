@@ -64,6 +64,9 @@ def _step_alike(ref, other, actions, before=None) -> None:
         np.testing.assert_array_equal(r_ref, r_other)
         np.testing.assert_array_equal(d_ref, d_other)
         _same_infos(i_ref, i_other)
+        assert ref.reset_infos == other.reset_infos
+    for k in o_ref:  # the last step's observations too
+        np.testing.assert_array_equal(o_ref[k], o_other[k])
 
 
 @pytest.mark.parametrize("grouping", [True, False])
@@ -121,8 +124,10 @@ def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe, local) ->
     between steps: the episodes are the same."""
     from sango_policy import vec_env
 
-    if not vec_env.SHARED_STEPS:
-        pytest.skip("the shared step channel runs on x86 only")
+    if not vec_env.SHARED_STEPS:  # not x86: every step through the pipe
+        if slab == "small":
+            pytest.skip("no shared step channel off x86")
+        by_pipe = True
     if slab == "small":  # the helper's one env: room for its arrays, not for its infos
         from sango_policy.observation import observation_layout
 
@@ -133,7 +138,7 @@ def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe, local) ->
     sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv, local)
     piped: list[int] = []
     try:
-        assert sh._channels[0] is not None
+        assert (sh._channels[0] is not None) == vec_env.SHARED_STEPS
         _through_pipe_or_channel(sh, piped)
         ref.seed(3)
         sh.seed(3)
@@ -153,13 +158,13 @@ class _FailsOnEight(SangoEnv):
 
 
 def test_a_shared_step_error_names_the_cause_and_a_dead_helper_is_reported() -> None:
-    from sango_policy.vec_env import WorkerError
+    from sango_policy.vec_env import SHARED_STEPS, WorkerError
 
     sh = ShardedVecEnv(
         [lambda: _FailsOnEight(scenario="cog-simple") for _ in range(2)], 2, SangoVecEnv
     )
     try:
-        assert sh._channels[0] is not None
+        assert (sh._channels[0] is not None) == SHARED_STEPS
         sh.reset()
         with pytest.raises(WorkerError, match="boom in a shared step"):
             sh.step(np.array([0, 8]))  # env 1 lives in the helper

@@ -164,12 +164,12 @@ def test_bench_sim_and_train_write_the_contract_keys(tmp_path) -> None:
     assert {"scenario", "dynamic", "steps_per_s"} <= set(sim) and sim["steps_per_s"] > 0
     out = tmp_path / "train.json"
     r = sango("bench", "train", "--scenario", "cog-simple", "--steps", "256", "--rounds", "3",
-              "--json", str(out))  # fmt: skip
+              "--learner-envs", "1", "--json", str(out))  # fmt: skip
     assert r.returncode == 0, r.stderr
     tr = json.loads(out.read_text())
     assert {"scenario", "train_fps", "ceiling_fps", "ratio", "env_only_fps"} <= set(tr)
     assert tr["env_processes"] == 2  # training's default: the envs stepped on both cores
-    assert tr["learner_envs"] == 2  # and split evenly
+    assert tr["learner_envs"] == 1  # --learner-envs: one in the learner's, three in the helper
     rounds = tr["rounds"]
     assert len(rounds) == 3
     for x in rounds:  # each round's ratio is of its own unrounded rates (printed to 0.1)

@@ -93,6 +93,8 @@ def test_learner_envs_choose_the_first_shard_and_the_helpers_share_the_rest() ->
     for bad in (0, 4):
         with pytest.raises(PolicyError, match=r"train\.learner_envs must be in 1\.\.3"):
             ShardedVecEnv(fns, 3, local=bad)
+    with pytest.raises(PolicyError, match=r"train\.learner_envs must be 5 with one process"):
+        ShardedVecEnv(fns, 1, local=2)  # not a shard of 2 posing as 5 envs
     # Training caps the value at what leaves each helper an env.
     assert TrainConfig(n_envs=4, env_processes=2, learner_envs=5).local_envs() == 3
     assert TrainConfig(n_envs=4, env_processes=1, learner_envs=1).local_envs() == 4

@@ -264,6 +264,32 @@ def test_people_stepped_ahead_move_and_draw_as_stepped_in_turn(name: str) -> Non
     assert early.rng.bit_generator.state == plain.rng.bit_generator.state
 
 
+@pytest.mark.parametrize("seed", [None, 8])
+def test_a_reset_drops_a_step_worked_out_ahead_and_its_draws(seed) -> None:
+    """A reset after step_ahead starts the episode a reset without it starts (a reset without
+    a seed goes on with the same generator, so the early step's draws are given back)."""
+    cfg = get_scenario("env-3").config
+    plain, early = Simulator(cfg, seed=3), Simulator(cfg, seed=3)
+    for k in range(300):  # until a step worked out ahead draws (someone arrives in it)
+        arrived = early.crowd.arrivals
+        assert early.step_ahead()
+        if early.crowd.arrivals > arrived:
+            break
+        plain.step(k % 9)
+        early.step(k % 9)
+    else:
+        raise AssertionError("nobody arrived in 300 steps")
+    assert early.rng.bit_generator.state != plain.rng.bit_generator.state  # it drew
+    plain.reset(seed)
+    early.reset(seed)
+    assert early.rng.bit_generator.state == plain.rng.bit_generator.state
+    assert early.agent_xy.tobytes() == plain.agent_xy.tobytes()
+    for k in range(30):
+        want, got = plain.step(k % 9), early.step(k % 9)
+        assert early.crowd.pos.tobytes() == plain.crowd.pos.tobytes()
+        assert got.people_gap_m.tobytes() == want.people_gap_m.tobytes()
+
+
 def test_people_who_react_to_the_robot_are_not_stepped_ahead() -> None:
     cfg = override(get_scenario("cog-simple").config, {"people": {"react_to_robot": True}})
     sim = Simulator(cfg, seed=1)

@@ -335,6 +335,7 @@ class Crowd:
         if self.cfg.react_to_robot or self._ahead is not None:
             return False
         pos, vel = self.pos, self.vel
+        self._rng_before_ahead = self.rng.bit_generator.state
         try:
             self.step(dt_s)
             self._ahead = (dt_s, self.pos, self.vel)
@@ -342,6 +343,13 @@ class Crowd:
             self._ahead = exc
         self.pos, self.vel = pos, vel
         return True
+
+    def discard_ahead(self) -> None:
+        """Forget a step worked out ahead and give back its draws to ``rng`` (the simulator
+        calls it when it resets: a reset without a seed goes on with the same generator)."""
+        if self._ahead is not None:
+            self._ahead = None
+            self.rng.bit_generator.state = self._rng_before_ahead
 
     def _substep(self, h: float) -> None:
         cfg = self.cfg

@@ -49,10 +49,12 @@ timed() {  # name, then extra train arguments: one timed run, its start and end 
     --out "$dir/run" --scenario env-1,env-2,env-3 --steps "$STEPS" "$@" > "$dir/train.log" 2>&1
   date +%s.%N > "$dir/end_s"
 }
+BEFORE_ID="$(git rev-parse --short "$BEFORE")"  # resolved now: HEAD may move during the runs
+AFTER_ID="$(git rev-parse --short "$AFTER")"
 CONFIG="${CONFIG:-docs/results/social/social.yaml}"
 CONFIG="$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")"  # the checkout's file
-setup before "$BEFORE"
-setup after "$AFTER"
+setup before "$BEFORE_ID"
+setup after "$AFTER_ID"
 if [ "${ALONE:-0}" = 1 ]; then
   timed before "$@"
   timed after "$@"
@@ -61,7 +63,7 @@ else
   timed after "$@" &
   wait
 fi
-"$PY" - "$WORK" "$(git rev-parse --short "$BEFORE")" "$(git rev-parse --short "$AFTER")" "$STEPS" "${ALONE:-0}" "$CONFIG" <<'EOF'
+"$PY" - "$WORK" "$BEFORE_ID" "$AFTER_ID" "$STEPS" "${ALONE:-0}" "$CONFIG" <<'EOF'
 import json, os, sys
 import torch
 from sango_policy.agents.ppo import load_ppo

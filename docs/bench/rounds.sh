@@ -18,6 +18,7 @@ ROUNDS="${2:?rounds}"
 shift 2
 [ "$#" -gt 0 ] || { echo "rounds.sh: give the sango bench arguments (e.g. sim --scenario cog-complex)" >&2; exit 2; }
 PY="$(pwd)/.venv/bin/python"
+HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"  # the checkout as the runs start
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 . "$(dirname "$0")/at_rev.sh"
@@ -35,7 +36,6 @@ for r in $(seq "$ROUNDS"); do
     before bench "$@" --json "$WORK/before-$r.json" > /dev/null
   fi
 done
-HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"
 "$PY" - "$WORK" "$(git rev-parse --short "$REV")" "$ROUNDS" "$*" "$HEAD_REV" <<'PYEOF'
 import json, statistics, sys
 work, rev, rounds, args, head = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4], sys.argv[5]

@@ -16,6 +16,7 @@ REV="${1:?revision}"
 ROUNDS="${2:?rounds}"
 OUT="${3:?output directory}"
 PY="$(pwd)/.venv/bin/python"
+HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"  # the checkout as the runs start
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 mkdir -p "$OUT"
@@ -41,7 +42,6 @@ for r in $(seq "$ROUNDS"); do
   run before "$r"
   run after "$r"
 done
-HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dirty)"
 "$PY" - "$WORK" "$ROUNDS" "$(git rev-parse --short "$REV")" "$HEAD_REV" > "$OUT/summary.txt" <<'PYEOF'
 import hashlib, json, sys, zipfile
 work, rounds, rev, head = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]

@@ -58,15 +58,16 @@ def test_ros_episode_equals_in_process_episode() -> None:
         model = load_model(path, observation_space(obs_cfg, True))
         policy = {"policy": "ppo", "scenario": SCENARIO}
     expected = _in_process(model, obs_cfg)
-    # Lockstep with a slow fallback pace: every step waits for its command (up to 1 s) and
-    # the policy waits for every step's groups (up to 5 s), so nothing falls back to STAY.
+    # Lockstep with a slow fallback pace: every step waits for its command (up to 5 s; with
+    # 1 s, a run on a loaded machine took 54 steps instead of 43) and the policy waits for
+    # every step's groups (up to 5 s), so nothing falls back to STAY.
     g = RosGraph(
         [
             sim_node(
                 scenario=SCENARIO,
                 seed=SEED,
                 step_on_command=True,
-                rate_hz=1.0,
+                rate_hz=0.2,
                 autostart=False,
                 max_episodes=1,
             ),

@@ -150,11 +150,13 @@ def test_stale_inputs_make_the_policy_publish_stay(graph: RosGraph) -> None:
     tap.spin(1.0)
     late = [m for t, m in tap.moves if t > since]
     assert len(late) >= 3 and set(late) == {STAY}
-    # The warning names what the policy waits for and how old the newest of each is.
+    # The warning names what the policy waits for and how old the newest of each is (on a
+    # loaded machine the groups may not have reached it yet: then it says so).
     stale = re.compile(
         r"inputs stale \(last complete step: [\d.]+ s ago\): waiting for "
         r"scan \(newest [\d.]+ s old\), odom \(newest [\d.]+ s old\), "
-        r"obstacles \(newest [\d.]+ s old\), groups \(newest [\d.]+ s old\); "
+        r"obstacles \(newest [\d.]+ s old\), "
+        r"groups \((?:newest [\d.]+ s old|none received)\); "
         r"have map \(newest [\d.]+ s old\), goal_pose \(newest [\d.]+ s old\): publishing STAY"
     )
     tap.wait(lambda: stale.search(graph.log_text("policy_node")), 10, "the stale warning")

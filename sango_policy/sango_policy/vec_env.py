@@ -30,6 +30,7 @@ so training with any number of processes gives the same episodes (tests/policy c
 
 from __future__ import annotations
 
+import functools
 import mmap
 import multiprocessing as mp
 import pickle
@@ -87,6 +88,8 @@ SHARED_STEPS = platform.machine().lower() in ("x86_64", "amd64")
 (stores are seen in the order made, loads are not passed by later loads); elsewhere helpers
 step through the pipe."""
 _IN_PIPE = -1
+_HEADER_WORDS = 6
+"""int64 words at the start of a step channel's slab (:class:`_StepChannel`)."""
 
 
 class _StepChannel:
@@ -98,11 +101,19 @@ class _StepChannel:
     sides spin on a counter instead of polling a pipe with system calls, and no array is
     pickled (what that saves: ``docs/bench/step_channel.py``). Errors, replies too big for
     the slab, and every other command still go through the pipe (``reply_len`` = -1 says the
-    reply is there)."""
+    reply is there).
+
+    Two more words say who is starting an episode inline (a reset with none started ahead):
+    ``helper_starting``, set by the helper's shard while it does, and ``learner_starting``, set
+    by the learner's. Whichever side waits for the other then starts one of its own envs'
+    next episodes ahead (:meth:`SangoVecEnv.prepare_one`), so that both sides' resets fall in
+    the same stretch of time instead of each holding the other up in turn."""
 
     def __init__(self, slab: mmap.mmap, n: int, columns: int) -> None:
         self.slab, self.n, self.columns = slab, n, columns
-        self.hdr = np.frombuffer(slab, dtype=np.int64, count=4)  # cmd, reply, reply_len, -
+        # cmd, reply, reply_len, helper_starting, learner_starting, -
+        self.hdr = np.frombuffer(slab, dtype=np.int64, count=_HEADER_WORDS)
+        self.helper_starting, self.learner_starting = self.hdr[3:4], self.hdr[4:5]
         at = self.hdr.nbytes
         self.actions = np.frombuffer(slab, dtype=np.int64, count=n, offset=at)
         at += self.actions.nbytes
@@ -132,12 +143,20 @@ class _StepChannel:
         """Whether the helper has answered the last :meth:`post` (through the slab or not)."""
         return bool(self.hdr[1] == self.seq)
 
-    def reply(self, remote: Any, layout: dict[str, tuple[int, int]]) -> Any:
-        """The helper's reply to the last :meth:`post` (``None``: it is in the pipe)."""
+    def reply(
+        self,
+        remote: Any,
+        layout: dict[str, tuple[int, int]],
+        idle: Callable[[], bool] | None = None,
+    ) -> Any:
+        """The helper's reply to the last :meth:`post` (``None``: it is in the pipe);
+        ``idle``: work to do while waiting, a piece per call (True when it did one)."""
         hdr, seq = self.hdr, self.seq
         t0 = time.perf_counter()
         spins = 0
         while hdr[1] != seq:
+            if idle is not None and idle():
+                continue
             spins += 1
             if spins % 256 == 0:  # a dead helper, or a message in the pipe
                 if remote.poll():
@@ -200,9 +219,14 @@ def _next_command(
         return _recv(remote, idle=idle)
     t0 = time.perf_counter()
     spins = 0
+    eager = idle  # while the learner starts an episode inline, start ours ahead too
     while True:
         if channel.posted():
             return "shared step", None
+        if eager is not None and channel.learner_starting[0]:
+            if not eager():
+                eager = None  # every env has its episodes started ahead
+            continue
         spins += 1
         if spins % 64:
             continue
@@ -257,6 +281,8 @@ def _helper(
         return
     remote.send(("ok", layout if channel is not None else None))
     prepare = getattr(venv, "prepare_one", None)
+    if channel is not None and hasattr(venv, "starting"):
+        venv.starting = [channel.helper_starting]
     ahead = getattr(venv, "step_ahead", None) if STEP_AHEAD else None
     while True:
         try:
@@ -352,6 +378,9 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         self._rewards: list[list[float]] = [[] for _ in range(self.num_envs)]
         self._lengths = [0] * self.num_envs
         self._t0 = time.time()
+        self.starting: list[np.ndarray] = []
+        """Flags (one-element arrays in a step channel) set to 1 while a step starts an
+        episode that was not started ahead, 0 otherwise (:class:`_StepChannel`)."""
 
     def _observe(self, idx: Sequence[int]) -> ObservationRows:
         from .observation import observation_rows
@@ -395,10 +424,19 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         obs = self._observe(range(n))
         ended = np.flatnonzero(dones).tolist()
         if ended:
-            for i in ended:
-                infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
-                self.reset_infos[i] = self.envs[i].begin()
-                self._rewards[i], self._lengths[i] = [], 0
+            inline = bool(self.starting) and any(
+                self.envs[i].prepared_episodes == 0 for i in ended
+            )
+            for f in self.starting if inline else ():
+                f[0] = 1
+            try:
+                for i in ended:
+                    infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
+                    self.reset_infos[i] = self.envs[i].begin()
+                    self._rewards[i], self._lengths[i] = [], 0
+            finally:
+                for f in self.starting if inline else ():
+                    f[0] = 0
             fresh = self._observe(ended)
             for k, v in obs.items():
                 v[ended] = fresh[k]
@@ -507,6 +545,8 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 layout = self._reply(r)  # None: the helper steps by pipe
                 chan = None if layout is None or slab is None else _channel(slab, len(sl), layout)
                 self._channels.append(None if chan is None else (chan, layout))
+            if hasattr(self._local, "starting"):
+                self._local.starting = [c[0].learner_starting for c in self._channels if c]
         except BaseException:
             self.close()  # no helper outlives a failed construction
             raise
@@ -627,14 +667,25 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         except Exception as e:
             err = e
         ahead = getattr(self._local, "step_ahead_one", None) if STEP_AHEAD else None
+        prepare = getattr(self._local, "prepare_one", None)
+
+        def idle(chan: _StepChannel) -> bool:
+            # Waiting for a helper: start one of this process's next episodes while the helper
+            # starts one of its own inline, then move this process's people ahead (one env at
+            # a time), so that its next shard has less to do.
+            nonlocal prepare
+            if prepare is not None and chan.helper_starting[0]:
+                if prepare():
+                    return True
+                prepare = None  # every local env has its episodes started ahead
+            return ahead is not None and bool(ahead())
+
         for c, remote in zip(chans, self._remotes, strict=True):  # every reply, as in _run
+            chan, layout = c  # type: ignore[misc]
             try:
-                if ahead is not None and err is None:
-                    # Waiting for the helper: move this process's people ahead meanwhile, so
-                    # its next shard has less to do (one env at a time, while none answered).
-                    while not c[0].answered() and ahead():  # type: ignore[index]
-                        pass
-                out = c[0].reply(remote, c[1])  # type: ignore[index]
+                out = chan.reply(
+                    remote, layout, functools.partial(idle, chan) if err is None else None
+                )
                 results.append(self._reply(remote) if out is None else out)
             except Exception as e:
                 err = err or e

@@ -132,7 +132,8 @@ def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe, local) ->
         from sango_policy.observation import observation_layout
 
         columns = max(b for _, b in observation_layout(OBS, True).values())
-        arrays = 4 * 8 + 8 + 4 * columns + 4 + 1  # header, action, row, reward, done
+        arrays = vec_env._HEADER_WORDS * 8 + 8 + 4 * columns + 4 + 1  # header, action, row,
+        # reward, done
         monkeypatch.setattr(vec_env, "SLAB_BYTES", arrays + 16)
     ref = DummyVecEnv([lambda: Monitor(_env()) for _ in range(3)])
     sh = ShardedVecEnv([_env for _ in range(3)], 2, SangoVecEnv, local)
@@ -295,6 +296,120 @@ def test_helpers_start_episodes_ahead_while_idle_and_step_the_same() -> None:
     finally:
         ref.close()
         sh.close()
+
+
+def test_a_step_flags_the_episodes_it_starts_inline() -> None:
+    """SangoVecEnv raises its ``starting`` flags while a step starts an episode that was not
+    started ahead, and only then (what the other side of a step channel reads)."""
+    vec = SangoVecEnv([_env])
+    flag = np.zeros(1, dtype=np.int64)
+    vec.starting = [flag]
+    env = vec.envs[0]
+    begin, seen = env.begin, []
+
+    def spy(**kw):
+        seen.append((int(flag[0]), env.prepared_episodes))
+        return begin(**kw)
+
+    env.begin = spy
+    vec.seed(1)
+    vec.reset()
+    seen.clear()
+    rng = np.random.default_rng(0)
+    try:
+        for _ in range(2000):
+            if len(seen) >= 6:
+                break
+            if len(seen) % 2:  # every other episode is started ahead
+                env.prepare_next()
+            vec.step(rng.integers(0, 9, 1))
+            assert flag[0] == 0
+    finally:
+        vec.close()
+    assert len(seen) >= 6
+    assert {(1, 0), (0, 1)} <= set(seen)
+    assert all(f == int(p == 0) for f, p in seen)
+
+
+_LEARNER_PID = __import__("os").getpid()
+
+
+class _SlowInHelper(SangoEnv):
+    """Steps 30 ms slower in a helper process, so the learner always waits for its reply."""
+
+    def advance(self, action):
+        import os
+        import time
+
+        if os.getpid() != _LEARNER_PID:
+            time.sleep(0.03)
+        return super().advance(action)
+
+
+def test_the_learner_starts_episodes_ahead_while_a_helper_starts_one_inline() -> None:
+    """While the helper says it is starting an episode inline, the waiting learner starts its
+    own envs' next episodes ahead; otherwise it does not; the episodes stay the same."""
+    from sango_policy import vec_env
+
+    if not vec_env.SHARED_STEPS:
+        pytest.skip("no shared step channel off x86")
+    make = lambda: _SlowInHelper(  # noqa: E731
+        scenarios=("cog-simple", "cog-complex"), reward=reward_preset("social"), observation=OBS
+    )
+    ref = DummyVecEnv([lambda: Monitor(make()) for _ in range(2)])
+    sh = ShardedVecEnv([make, make], 2, SangoVecEnv)  # env 0 here, env 1 in the helper
+    try:
+        chan = sh._channels[0][0]
+        local = sh._local.envs[0]
+        ref.seed(5)
+        sh.seed(5)
+        counts = []
+
+        def before(t: int) -> None:
+            counts.append(local.prepared_episodes)
+            chan.helper_starting[0] = int(10 <= t < 20)  # as if the helper started inline
+
+        _step_alike(ref, sh, np.random.default_rng(7).integers(0, 9, (40, 2)), before)
+    finally:
+        ref.close()
+        sh.close()
+    assert counts[:11] == [0] * 11  # none started ahead before the flag
+    assert max(counts[11:21]) >= 1  # started ahead while it was up
+
+
+def test_a_waiting_helper_starts_episodes_ahead_while_the_learner_starts_one() -> None:
+    """A helper waiting for a step starts its envs' next episodes ahead at once while the
+    learner's flag says it is starting an episode inline, until every env has its episodes
+    started ahead; with the flag down it waits PREPARE_AFTER_S first."""
+    import time
+
+    from sango_policy import vec_env
+
+    class Learner:  # the learner's side of a step channel, as a helper sees it
+        def __init__(self, starting: int, post_after: float) -> None:
+            self.learner_starting = np.array([starting], dtype=np.int64)
+            self.at = time.perf_counter() + post_after
+
+        def posted(self) -> bool:
+            return time.perf_counter() >= self.at
+
+    class Pipe:
+        def poll(self, timeout: float = 0.0) -> bool:
+            return False
+
+    calls: list[float] = []
+
+    def prepare() -> bool:
+        calls.append(time.perf_counter())
+        return len(calls) < 3  # the third start fills every env's episodes ahead
+
+    chan = Learner(1, 0.005)
+    assert vec_env._next_command(Pipe(), chan, prepare) == ("shared step", None)
+    assert len(calls) == 3  # at once, then no more: nothing was left to start
+    calls.clear()
+    chan = Learner(0, 0.005)
+    assert vec_env._next_command(Pipe(), chan, prepare) == ("shared step", None)
+    assert calls == []  # posted before PREPARE_AFTER_S: the helper only waited
 
 
 def test_a_state_with_fewer_velocities_is_observed_alone_as_in_a_batch() -> None:

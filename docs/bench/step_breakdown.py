@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections import defaultdict
 from typing import Any
 
 import numpy as np
+from timers import Timers
 
 from sango_grouping.tracker import GroupTracker
 from sango_policy import vec_env, world
@@ -75,23 +75,12 @@ def main() -> int:
     venv = vec_env.SangoVecEnv(
         [lambda: SangoEnv(scenario=names[0], scenarios=names, **kwargs) for _ in range(n)]
     )
-    spent: dict[str, float] = defaultdict(float)
-
-    def timed(owner: Any, name: str, label: str) -> None:
-        f = getattr(owner, name)
-
-        def wrapper(*a: Any, **k: Any) -> Any:
-            t = time.perf_counter()
-            try:
-                return f(*a, **k)
-            finally:
-                spent[label] += time.perf_counter() - t
-
-        setattr(owner, name, wrapper)
+    timers = Timers(inclusive=True)  # the rows nest
+    spent = timers.spent
 
     for label, owner, name in ROWS:
         if owner is not None and name is not None:
-            timed(owner, name, label)
+            timers.wrap(owner, name, label)
     venv.seed(0)
     obs = venv.reset()
     rng = np.random.default_rng(0)

@@ -12,18 +12,17 @@ and while it learns: pipe = neither, channel = the first, channel + ahead = both
 in each process) and the ceiling (SB3 PPO on the trivial env with the same spaces). Each
 learns STEPS steps in ROUNDS rounds, the order rotating each round. Prints per round the env
 steps per second, the ratio to the ceiling, and the microseconds per vector step the learner
-spends on its own shard and then in the helper's reply (the people it moves ahead meanwhile
-are in neither); then the medians.
+spends on its own shard and then in the helper's reply (the work it does meanwhile, people
+moved ahead and episodes started ahead, is in neither: timers.py); then the medians.
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from collections import defaultdict
 from typing import Any
 
 import numpy as np
+from timers import Timers
 
 from sango_policy import vec_env
 from sango_policy.agents.ppo import load_ppo, model_observation_config
@@ -39,20 +38,8 @@ VARIANTS = {  # shared channel, people moved ahead, envs in the learner's proces
     "channel": (True, False, 2),
     "channel + ahead": (True, True, 2),
 }
-spent: dict[str, float] = defaultdict(float)
-
-
-def _timed(owner: Any, name: str, label: str) -> None:
-    f = getattr(owner, name)
-
-    def wrapper(*a: Any, **k: Any) -> Any:
-        t0 = time.perf_counter()
-        try:
-            return f(*a, **k)
-        finally:
-            spent[label] += time.perf_counter() - t0
-
-    setattr(owner, name, wrapper)
+timers = Timers()
+spent = timers.spent
 
 
 def main() -> None:
@@ -76,15 +63,18 @@ def main() -> None:
     vec_env.SHARED_STEPS, vec_env.STEP_AHEAD = True, True
     learners["ceiling"] = _Learner(lambda: _TrivialDictEnv(observation_space(obs_cfg, True)), 4, 1)
     # Timers after the helpers are forked: they count the learner's process only.
-    _timed(vec_env, "_handle", "shard")
-    _timed(vec_env.ShardedVecEnv, "_reply", "wait")
-    _timed(vec_env._StepChannel, "reply", "wait")
+    timers.wrap(vec_env, "_handle", "shard")
+    timers.wrap(vec_env.ShardedVecEnv, "_reply", "wait")
+    timers.wrap(vec_env._StepChannel, "reply", "wait")
+    # The learner's work while it waits, inside the reply: in neither row.
+    timers.wrap(vec_env.SangoVecEnv, "step_ahead_one", "ahead")
+    timers.wrap(vec_env.SangoVecEnv, "prepare_one", "ahead")
     order = list(learners)
     rows: dict[str, list[tuple[float, float, float]]] = {k: [] for k in order}
     try:
         for r in range(rounds):
             for name in order[r % len(order) :] + order[: r % len(order)]:
-                spent.clear()
+                timers.clear()
                 vec_env.STEP_AHEAD = VARIANTS[name][1] if name in VARIANTS else True
                 fps = learners[name].fps(steps)
                 v = steps / 4

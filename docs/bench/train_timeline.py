@@ -8,7 +8,10 @@ processes, the learner starting from the shipped model's weights, so episodes ar
 agent's) and the ceiling's (SB3 PPO on the trivial env with the same spaces). Each is timed
 learning STEPS steps in ROUNDS interleaved rounds, with timers around the policy's forward
 pass, the PPO update, the learner's own shard of envs, the wait for the helper's shard and
-the people the learner moves a step ahead while it waits (vec_env.SangoVecEnv.step_ahead).
+the work the learner does while it waits: the people it moves a step ahead
+(vec_env.SangoVecEnv.step_ahead_one) and its envs' next episodes it starts ahead while the
+helper starts one inline (vec_env.SangoVecEnv.prepare_one); the wait itself is the reply's
+time without them (timers.py).
 Prints microseconds per env step (median over rounds); "other" is the rest of SB3's rollout
 loop (buffers, callbacks). A second table times the policy's forward pass on one batch of
 observations with the cache warm and with an env step run between calls.
@@ -18,7 +21,6 @@ from __future__ import annotations
 
 import sys
 import time
-from collections import defaultdict
 from typing import Any
 
 import numpy as np
@@ -26,6 +28,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common import policies
 from stable_baselines3.common.utils import obs_as_tensor
+from timers import Timers
 
 from sango_policy import vec_env
 from sango_policy.agents.ppo import load_ppo, model_observation_config
@@ -36,20 +39,8 @@ from sango_tools.benchmarks import _Learner, _TrivialDictEnv
 torch.set_num_threads(1)
 MODEL = "sango_policy/sango_policy/models/mosang-eval-grouping.zip"
 MIX = ("env-1", "env-2", "env-3")
-spent: dict[str, float] = defaultdict(float)
-
-
-def _timed(owner: Any, name: str, label: str) -> None:
-    f = getattr(owner, name)
-
-    def wrapper(*a: Any, **k: Any) -> Any:
-        t0 = time.perf_counter()
-        try:
-            return f(*a, **k)
-        finally:
-            spent[label] += time.perf_counter() - t0
-
-    setattr(owner, name, wrapper)
+timers = Timers()
+spent = timers.spent
 
 
 ROWS = (
@@ -58,13 +49,16 @@ ROWS = (
     "learner's shard of envs",
     "waiting for the helper",
     "people ahead, while waiting",
+    "episodes started ahead, while waiting",
 )
-_timed(policies.ActorCriticPolicy, "forward", ROWS[0])
-_timed(PPO, "train", ROWS[1])
-_timed(vec_env, "_handle", ROWS[2])  # in the learner's process: its own shard
-_timed(vec_env.ShardedVecEnv, "_reply", ROWS[3])  # a reply through the pipe
-_timed(vec_env._StepChannel, "reply", ROWS[3])  # through the shared channel
-_timed(vec_env.SangoVecEnv, "step_ahead_one", ROWS[4])  # the learner's, while it waits
+timers.wrap(policies.ActorCriticPolicy, "forward", ROWS[0])
+timers.wrap(PPO, "train", ROWS[1])
+timers.wrap(vec_env, "_handle", ROWS[2])  # in the learner's process: its own shard
+timers.wrap(vec_env.ShardedVecEnv, "_reply", ROWS[3])  # a reply through the pipe
+timers.wrap(vec_env._StepChannel, "reply", ROWS[3])  # through the shared channel
+# The learner's work while it waits (inside the reply, so not counted as waiting):
+timers.wrap(vec_env.SangoVecEnv, "step_ahead_one", ROWS[4])
+timers.wrap(vec_env.SangoVecEnv, "prepare_one", ROWS[5])
 
 
 def make_env() -> Any:
@@ -88,7 +82,7 @@ def main() -> int:
         for r in range(rounds):
             order = [("training", train), ("ceiling", ceiling)]
             for name, learner in order if r % 2 == 0 else order[::-1]:
-                spent.clear()
+                timers.clear()
                 t0 = time.perf_counter()
                 learner.fps(steps)
                 wall = time.perf_counter() - t0
@@ -107,10 +101,10 @@ def main() -> int:
     ratios = [c["all of it"] / t["all of it"] for t, c in zip(per["training"], per["ceiling"])]
     print(f"  ratio (ceiling time / training time), median: {np.median(ratios):.3f}")
     print("  (the medians of the rows are not each from one round; the rounds:)")
-    print("  round: training all of it, its envs' part (shard + wait + people ahead), ceiling all")
-    print("  of it, ratio")
+    print("  round: training all of it, its envs' part (shard + wait + the work while waiting),")
+    print("  ceiling all of it, ratio")
     for r, (t, c) in enumerate(zip(per["training"], per["ceiling"], strict=True)):
-        envs = t[ROWS[2]] + t[ROWS[3]] + t[ROWS[4]]
+        envs = t[ROWS[2]] + t[ROWS[3]] + t[ROWS[4]] + t[ROWS[5]]
         print(
             f"  {r + 1}: {t['all of it']:.1f}, {envs:.1f}, {c['all of it']:.1f}, "
             f"{c['all of it'] / t['all of it']:.3f}"

@@ -242,6 +242,27 @@ def test_standing_people_move_as_with_zero_velocity() -> None:
 def test_people_stepped_ahead_move_and_draw_as_stepped_in_turn(name: str) -> None:
     """Simulator.step_ahead moves the people of the next step early (the helper does it while
     the learner runs the policy): what each step shows, and every draw, are unchanged."""
+    _stepped_ahead_as_in_turn(name)
+
+
+def test_a_step_ahead_that_draws_once_more_is_caught(monkeypatch) -> None:
+    """The check above fails for a step_ahead that draws one number more than the step."""
+    from sango_sim.pedestrians.crowd import Crowd
+
+    step_ahead = Crowd.step_ahead
+
+    def drawing_once_more(self, dt_s: float) -> bool:
+        done = step_ahead(self, dt_s)
+        if done:
+            self.rng.random()
+        return done
+
+    monkeypatch.setattr(Crowd, "step_ahead", drawing_once_more)
+    with pytest.raises(AssertionError):
+        _stepped_ahead_as_in_turn("env-3")
+
+
+def _stepped_ahead_as_in_turn(name: str) -> None:
     cfg = get_scenario(name).config
     assert not cfg.people.react_to_robot
     plain, early = Simulator(cfg, seed=3), Simulator(cfg, seed=3)

@@ -673,12 +673,15 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
             # Waiting for a helper: start one of this process's next episodes while the helper
             # starts one of its own inline, then move this process's people ahead (one env at
             # a time), so that its next shard has less to do.
-            nonlocal prepare
+            nonlocal prepare, ahead
             if prepare is not None and chan.helper_starting[0]:
                 if prepare():
                     return True
                 prepare = None  # every local env has its episodes started ahead
-            return ahead is not None and bool(ahead())
+            if ahead is not None and ahead():
+                return True
+            ahead = None  # every local env's people are a step ahead
+            return False
 
         for c, remote in zip(chans, self._remotes, strict=True):  # every reply, as in _run
             chan, layout = c  # type: ignore[misc]

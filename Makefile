@@ -16,10 +16,11 @@ ROS_ENV := . ros_ws/install/setup.bash &&
 
 .PHONY: setup demo test lint ros-build clean
 
-$(STAMP): $(METADATA) requirements-dev.txt requirements-ros.txt
+$(STAMP): $(METADATA) requirements-dev.txt requirements-ros.txt constraints.txt
 	test -x $(PY) || python3 -m venv .venv
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -r requirements-ros.txt -r requirements-dev.txt \
+	# constraints.txt: the exact releases everything was checked with (its header says why).
+	$(PY) -m pip install --quiet -c constraints.txt -r requirements-ros.txt -r requirements-dev.txt \
 		$(addprefix -e ,$(PACKAGES))
 	# Compile every numba kernel once now (~16 s on a cold cache), so the first node start,
 	# eval or training run after an install does not (README, "First start").

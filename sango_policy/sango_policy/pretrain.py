@@ -9,7 +9,6 @@ its observation, exactly as at deployment.
 
 from __future__ import annotations
 
-import contextlib
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -151,26 +150,54 @@ class _Demonstrator:
         return episodes
 
 
-def _worker(remote: Any, parent_remote: Any, demo: _Demonstrator, lockstep: int) -> None:
-    """A demonstration process: runs each chunk of (scenario, seed) pairs it is sent and sends
-    back every episode's (observations, actions)."""
+def _draws(seed: int, n_scenarios: int) -> Iterator[tuple[int, int]]:
+    """The demonstration episodes, (scenario, seed), in draw order: every process that
+    collects them draws the same sequence from ``seed``."""
+    rng = np.random.default_rng(seed)
+    while True:
+        yield int(rng.integers(n_scenarios)), int(rng.integers(2**31 - 1))
+
+
+def _worker(
+    remote: Any,
+    parent_remote: Any,
+    demo: _Demonstrator,
+    specs: Iterator[tuple[int, int]],
+    lockstep: int,
+    n_steps: int,
+    shared: Any,
+    lock: Any,
+) -> None:
+    """A demonstration process: claims the next ``lockstep`` episodes of the draw order
+    (``shared[0]``: the next unclaimed one) while the pairs of finished episodes
+    (``shared[1]``) are short of ``n_steps``, runs them, and sends back every claimed
+    episode's (draw index, (observations, actions)) when it stops."""
     import signal
     import traceback
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and ends us
     parent_remote.close()
-    while True:
-        try:
-            chunk = remote.recv()
-        except EOFError:
-            break
-        if chunk is None:
-            break
-        try:
-            eps = demo.run(iter(chunk), math.inf, lockstep)
-            remote.send(("ok", [_pairs(ep) for ep in eps]))
-        except Exception:
-            remote.send(("error", traceback.format_exc()))
+    drawn = 0  # of ``specs``, here
+    out = []
+    try:
+        while True:
+            with lock:
+                if shared[1] >= n_steps:
+                    break
+                first = shared[0]
+                shared[0] = first + lockstep
+            while drawn < first:  # the episodes other processes claimed
+                next(specs)
+                drawn += 1
+            chunk = [next(specs) for _ in range(lockstep)]
+            drawn += lockstep
+            pairs = [_pairs(ep) for ep in demo.run(iter(chunk), math.inf, lockstep)]
+            with lock:
+                shared[1] += sum(len(a) for _, a in pairs)
+            out.extend(zip(range(first, first + lockstep), pairs, strict=True))
+        remote.send(("ok", out))
+    except Exception:
+        remote.send(("error", traceback.format_exc()))
 
 
 def _pairs(ep: _Episode | None) -> tuple[dict[str, NDArray[np.float32]] | None, list[int]]:
@@ -179,66 +206,109 @@ def _pairs(ep: _Episode | None) -> tuple[dict[str, NDArray[np.float32]] | None, 
     return {k: np.stack([o[k] for o in ep.obs]) for k in ep.obs[0]}, ep.actions
 
 
-def _in_processes(
-    demo: _Demonstrator,
-    specs: Iterator[tuple[int, int]],
-    n_steps: int,
-    lockstep: int,
-    processes: int,
-) -> list[tuple[dict[str, NDArray[np.float32]] | None, list[int]]]:
-    """The episodes' pairs, in draw order, from ``processes`` forked workers: each is sent
-    ``lockstep`` episodes at a time until the pairs received reach ``n_steps``, then every
-    chunk out is waited for, so that all episodes before the last one drawn are complete."""
-    import multiprocessing as mp
-    from multiprocessing.connection import wait
+def _batch(
+    pairs: list[tuple[dict[str, NDArray[np.float32]] | None, list[int]]], n_steps: int
+) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
+    """The first ``n_steps`` pairs of the episodes ``pairs``, in their order."""
+    obs = [o for o, _ in pairs if o is not None]
+    batch = {k: np.concatenate([o[k] for o in obs])[:n_steps] for k in obs[0]}
+    actions = np.concatenate([np.asarray(a, dtype=np.int64) for o, a in pairs if o is not None])
+    return batch, actions[:n_steps]
 
-    ctx = mp.get_context("fork")
-    remotes, procs = [], []
-    results: dict[int, tuple[dict[str, NDArray[np.float32]] | None, list[int]]] = {}
-    out: dict[Any, list[int]] = {}  # remote -> episode indices it is running
-    drawn = rows = 0
-    try:
-        for _ in range(processes):
-            remote, child = ctx.Pipe()
-            p = ctx.Process(target=_worker, args=(child, remote, demo, lockstep), daemon=True)
-            p.start()
-            child.close()
-            remotes.append(remote)
-            procs.append(p)
 
-        def send(remote: Any) -> None:
-            nonlocal drawn
-            chunk = [next(specs) for _ in range(lockstep)]
-            out[remote] = list(range(drawn, drawn + len(chunk)))
-            drawn += len(chunk)
-            remote.send(chunk)
+class DemoCollection:
+    """:func:`collect_demos`, started now and collected by :meth:`result`: with more than one
+    process the demonstrations are collected in the background by forked processes while
+    this one goes on (training builds its envs and its model meanwhile). Each process claims
+    the next ``lockstep`` episodes of the draw order from a shared counter until the pairs of
+    finished episodes reach ``n_steps``; every claimed episode is finished, so the episodes
+    before the last one claimed are all there, and the first ``n_steps`` pairs in draw order
+    are the same as one process collects. :meth:`close` ends the processes early."""
 
-        for r in remotes:
-            send(r)
-        while out:
-            ready: list[Any] = wait(list(out))
-            for r in ready:
+    def __init__(
+        self,
+        scenarios: tuple[str, ...],
+        grouping: bool,
+        n_steps: int,
+        seed: int,
+        sim_overrides: dict[str, Any] | None = None,
+        demonstrator: str = "waypoint",
+        step_cost: float = 0.25,
+        student: Any = None,
+        observation: ObservationConfig | None = None,
+        lockstep: int = 1,
+        processes: int = 1,
+    ) -> None:
+        from .env import scenario_config_with
+
+        if demonstrator not in ("waypoint", "predictive", "clairvoyant"):
+            raise ValueError(
+                f"demonstrator must be waypoint, predictive or clairvoyant, got {demonstrator!r}"
+            )
+        if student is not None and demonstrator == "clairvoyant":
+            raise ValueError("the clairvoyant demonstrator cannot label a student's states")
+        if lockstep < 1 or processes < 1:
+            raise ValueError(f"lockstep and processes must be >= 1, got {lockstep}, {processes}")
+        cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
+        wcfg = WorldConfig(grouping=grouping, observation=observation or ObservationConfig())
+        self._demo = _Demonstrator(cfgs, wcfg, grouping, demonstrator, step_cost, student, seed)
+        self._specs = _draws(seed, len(cfgs))
+        self._n_steps, self._lockstep = n_steps, lockstep
+        self._remotes: list[Any] = []
+        self._procs: list[Any] = []
+        if processes > 1:
+            self._start(processes)
+
+    def _start(self, processes: int) -> None:
+        import multiprocessing as mp
+
+        ctx = mp.get_context("fork")
+        lock = ctx.Lock()
+        shared = ctx.RawArray("q", 2)  # the next episode to claim, the pairs finished
+        try:
+            for _ in range(processes):
+                remote, child = ctx.Pipe()
+                args = (
+                    child, remote, self._demo, self._specs, self._lockstep, self._n_steps,
+                    shared, lock,
+                )  # fmt: skip
+                p = ctx.Process(target=_worker, args=args, daemon=True)
+                p.start()
+                child.close()
+                self._remotes.append(remote)
+                self._procs.append(p)
+        except BaseException:
+            self.close()
+            raise
+
+    def result(self) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
+        """The ``n_steps`` (observation, action) pairs (waits for the processes)."""
+        if not self._procs:
+            eps = self._demo.run(self._specs, self._n_steps, self._lockstep)
+            return _batch([_pairs(ep) for ep in eps], self._n_steps)
+        results: dict[int, tuple[dict[str, NDArray[np.float32]] | None, list[int]]] = {}
+        try:
+            for r in self._remotes:
                 try:
                     status, payload = r.recv()
                 except EOFError:
                     raise PolicyError("a demonstration process died") from None
                 if status == "error":
                     raise PolicyError(f"a demonstration process failed:\n{payload}")
-                for j, pair in zip(out.pop(r), payload, strict=True):
-                    results[j] = pair
-                    rows += len(pair[1])
-                if rows < n_steps:
-                    send(r)
-    finally:
-        for r in remotes:
-            with contextlib.suppress(OSError):
-                r.send(None)
+                results.update(payload)
+        finally:
+            self.close()
+        return _batch([results[j] for j in range(len(results))], self._n_steps)
+
+    def close(self) -> None:
+        for r in self._remotes:
             r.close()
-        for p in procs:
-            p.join(timeout=5)
+        for p in self._procs:
+            p.join(timeout=0.1)
             if p.is_alive():
                 p.kill()
-    return [results[j] for j in range(drawn)]
+                p.join(timeout=5)
+        self._remotes, self._procs = [], []
 
 
 def collect_demos(
@@ -270,40 +340,27 @@ def collect_demos(
 
     Episodes (scenario, seed) are drawn one after another from ``seed``'s generator and their
     pairs are kept in that order up to ``n_steps``. ``processes`` forked processes collect
-    them (more than one: each is sent ``lockstep`` episodes at a time), each running
+    them (more than one: each claims the next ``lockstep`` episodes in turn,
+    :class:`DemoCollection`, which can also run them in the background), each running
     ``lockstep`` episodes side by side on worlds that share the scenario's static world,
     observed together by one compiled call. Each episode depends only on its scenario and
     seed, so the pairs are the same for any ``lockstep`` and ``processes`` (tests compare
     them); a few episodes past the last one kept run for nothing. Two processes collect
     1.7-2.0x faster than one here; ``lockstep`` above 1 does not pay (the demonstrator, not the
     observation, is the cost: docs/PERFORMANCE.md), hence the default of 1."""
-    from .env import scenario_config_with
-
-    if demonstrator not in ("waypoint", "predictive", "clairvoyant"):
-        raise ValueError(
-            f"demonstrator must be waypoint, predictive or clairvoyant, got {demonstrator!r}"
-        )
-    if student is not None and demonstrator == "clairvoyant":
-        raise ValueError("the clairvoyant demonstrator cannot label a student's states")
-    if lockstep < 1 or processes < 1:
-        raise ValueError(f"lockstep and processes must be >= 1, got {lockstep}, {processes}")
-    rng = np.random.default_rng(seed)
-    cfgs = [scenario_config_with(s, sim_overrides) for s in scenarios]
-    wcfg = WorldConfig(grouping=grouping, observation=observation or ObservationConfig())
-    demo = _Demonstrator(cfgs, wcfg, grouping, demonstrator, step_cost, student, seed)
-
-    def draws() -> Iterator[tuple[int, int]]:
-        while True:
-            yield int(rng.integers(len(cfgs))), int(rng.integers(2**31 - 1))
-
-    if processes == 1:
-        pairs = [_pairs(ep) for ep in demo.run(draws(), n_steps, lockstep)]
-    else:
-        pairs = _in_processes(demo, draws(), n_steps, lockstep, processes)
-    obs = [o for o, _ in pairs if o is not None]
-    batch = {k: np.concatenate([o[k] for o in obs])[:n_steps] for k in obs[0]}
-    actions = np.concatenate([np.asarray(a, dtype=np.int64) for o, a in pairs if o is not None])
-    return batch, actions[:n_steps]
+    return DemoCollection(
+        scenarios,
+        grouping,
+        n_steps,
+        seed,
+        sim_overrides,
+        demonstrator=demonstrator,
+        step_cost=step_cost,
+        student=student,
+        observation=observation,
+        lockstep=lockstep,
+        processes=processes,
+    ).result()
 
 
 def behaviour_clone(

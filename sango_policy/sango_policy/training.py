@@ -338,17 +338,40 @@ def train(
         from .reward import reward_preset
 
         reward = reward_preset(cfg.reward_preset)
-    venv = make_vec_env(
-        scenarios,
-        grouping,
-        cfg.n_envs,
-        seed,
-        reward,
-        sim_overrides,
-        env_processes=min(cfg.env_processes, cfg.n_envs),
-        observation=obs_cfg,
-        learner_envs=cfg.local_envs(),
-    )
+    demos = None
+    t_demo = time.perf_counter()
+    if resume is None and cfg.bc_demo_steps > 0:
+        from .pretrain import DemoCollection
+
+        # The warm start's demonstrations are collected in the background while the envs and
+        # the model are built (the same pairs: DemoCollection).
+        demos = DemoCollection(
+            scenarios,
+            grouping,
+            cfg.bc_demo_steps,
+            seed,
+            sim_overrides,
+            demonstrator=cfg.bc_demonstrator,
+            step_cost=cfg.bc_step_cost,
+            observation=obs_cfg,
+            processes=cfg.env_processes,
+        )
+    try:
+        venv = make_vec_env(
+            scenarios,
+            grouping,
+            cfg.n_envs,
+            seed,
+            reward,
+            sim_overrides,
+            env_processes=min(cfg.env_processes, cfg.n_envs),
+            observation=obs_cfg,
+            learner_envs=cfg.local_envs(),
+        )
+    except BaseException:
+        if demos is not None:
+            demos.close()
+        raise
     if cfg.normalize_reward:
         venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
     ckpt = out / "checkpoint.zip"
@@ -376,25 +399,21 @@ def train(
             )
         model.tensorboard_log = str(out / "tb")
     else:
-        model = make_ppo(venv, cfg, seed, tensorboard_log=str(out / "tb"))
+        try:
+            model = make_ppo(venv, cfg, seed, tensorboard_log=str(out / "tb"))
+        except BaseException:
+            venv.close()
+            if demos is not None:
+                demos.close()
+            raise
     every = cfg.checkpoint_every
-    if start_from is None and cfg.bc_demo_steps > 0:
+    if demos is not None:
         from .pretrain import behaviour_clone, collect_demos
 
-        t_demo = time.perf_counter()
-        demo_obs, demo_act = collect_demos(
-            scenarios,
-            grouping,
-            cfg.bc_demo_steps,
-            seed,
-            sim_overrides,
-            demonstrator=cfg.bc_demonstrator,
-            step_cost=cfg.bc_step_cost,
-            observation=obs_cfg,
-            processes=cfg.env_processes,
-        )
+        t_wait = time.perf_counter()
+        demo_obs, demo_act = demos.result()
         t_clone = time.perf_counter()
-        collect_s = t_clone - t_demo
+        collect_s, waited_s = t_clone - t_demo, t_clone - t_wait
         acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
         for i in range(cfg.bc_dagger_iters):
             more_obs, more_act = collect_demos(
@@ -422,7 +441,13 @@ def train(
                     "dagger_iters": cfg.bc_dagger_iters,
                     "accuracy": acc[-1],
                     "accuracy_per_round": acc,
-                    "seconds": {"demonstrations": collect_s, "cloning_and_dagger": clone_s},
+                    "seconds": {
+                        # from their start, while the envs and the model were built, to the
+                        # last pair; then how much of that training waited for them
+                        "demonstrations": collect_s,
+                        "waited_for_demonstrations": waited_s,
+                        "cloning_and_dagger": clone_s,
+                    },
                 }
             )
         )

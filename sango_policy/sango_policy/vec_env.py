@@ -55,7 +55,9 @@ PREPARE_AFTER_S = 0.015
 """A helper idle for this long starts its envs' next episodes ahead
 (:meth:`SangoVecEnv.prepare_one`, ~7 ms each on MOSANG). During a rollout the learner answers
 within a few milliseconds (its own shard's resets included), so only its update between
-rollouts (~0.1 s) is long enough: starting one in a rollout's gap would delay the next step."""
+rollouts (~0.1 s) is long enough: starting one in a rollout's gap would delay the next step,
+unless the learner is starting one inline meanwhile (then the helper starts one at once:
+:class:`_StepChannel`)."""
 
 
 def _recv(remote: Any, spin_s: float = SPIN_S, idle: Callable[[], bool] | None = None) -> Any:

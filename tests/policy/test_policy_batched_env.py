@@ -240,6 +240,34 @@ def test_lockstep_demonstrations_are_the_sequential_ones(demonstrator: str) -> N
             assert one_obs[k].shape[0] == n and one_obs[k].tobytes() == obs[k].tobytes()
 
 
+def test_demonstrations_collected_in_the_background_are_the_sequential_ones(monkeypatch) -> None:
+    """DemoCollection's processes collect while this one goes on; their pairs are the ones a
+    single process collects; close() before the result ends them; a failing one is named."""
+    import time
+
+    from sango_policy import pretrain
+
+    scen = ("cog-simple", "cog-complex")
+    one_obs, one_act = pretrain.collect_demos(scen, True, 150, 2, observation=OBS)
+    bg = pretrain.DemoCollection(scen, True, 150, 2, observation=OBS, processes=2)
+    time.sleep(0.3)  # the caller's own work meanwhile
+    obs, act = bg.result()
+    assert not bg._procs  # joined
+    assert act.tobytes() == one_act.tobytes()
+    assert all(obs[k].tobytes() == one_obs[k].tobytes() for k in one_obs)
+    early = pretrain.DemoCollection(scen, True, 10_000, 2, observation=OBS, processes=2)
+    procs = list(early._procs)
+    early.close()
+    assert procs and not any(p.is_alive() for p in procs)
+
+    def boom(self, specs, n_steps, lockstep):
+        raise RuntimeError("boom in a demonstration")
+
+    monkeypatch.setattr(pretrain._Demonstrator, "run", boom)
+    with pytest.raises(PolicyError, match=r"(?s)demonstration process failed.*boom"):
+        pretrain.DemoCollection(scen, True, 50, 2, observation=OBS, processes=2).result()
+
+
 def test_episodes_started_ahead_are_the_ones_a_reset_starts() -> None:
     """prepare_next (what a helper does while it waits) changes no episode: two envs with the
     same seed, one always starting its next episode ahead (on a second world of each MOSANG

@@ -1,7 +1,7 @@
 """Where a real training run's time goes, in the learner's process and in its helper's.
 
 Usage: .venv/bin/python docs/bench/train_run_parts.py [STEPS] [OUT]
-(output: docs/bench/train-run-parts.txt)
+(outputs: docs/bench/train-run-parts/, before-R.txt at a5f5e73 and after-R.txt at 43841b2)
 
 Runs `sango train --seed 0 --scenario env-1,env-2,env-3 --steps STEPS` (the default config:
 the waypoint warm start, then PPO with 4 envs in 2 processes) through
@@ -48,7 +48,11 @@ HELPER = [
     ("answering steps", vec_env._StepChannel, "answer"),
     ("  resets (an episode started inline or ahead)", env.SangoEnv, "begin"),
     ("people ahead, after answering", vec_env.SangoVecEnv, "step_ahead"),
-    ("episode starts ahead, while idle", vec_env.SangoVecEnv, "prepare_one"),
+    (
+        "episode starts ahead (idle, or the learner starting one)",
+        vec_env.SangoVecEnv,
+        "prepare_one",
+    ),
 ]
 
 

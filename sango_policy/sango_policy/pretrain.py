@@ -10,6 +10,7 @@ its observation, exactly as at deployment.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -178,7 +179,7 @@ def _worker(
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and ends us
     parent_remote.close()
     drawn = 0  # of ``specs``, here
-    out = []
+    out: list[tuple[int, tuple[dict[str, NDArray[np.float32]] | None, list[int]]]] = []
     try:
         while True:
             with lock:
@@ -256,7 +257,12 @@ class DemoCollection:
         self._n_steps, self._lockstep = n_steps, lockstep
         self._remotes: list[Any] = []
         self._procs: list[Any] = []
+        self._done = False
+        self.started: float | None = None
+        """time.perf_counter() when the collection started (at construction with processes,
+        else at :meth:`result`)."""
         if processes > 1:
+            self.started = time.perf_counter()
             self._start(processes)
 
     def _start(self, processes: int) -> None:
@@ -282,25 +288,36 @@ class DemoCollection:
             raise
 
     def result(self) -> tuple[dict[str, NDArray[np.float32]], NDArray[np.int64]]:
-        """The ``n_steps`` (observation, action) pairs (waits for the processes)."""
+        """The ``n_steps`` (observation, action) pairs (waits for the processes; once)."""
+        from multiprocessing.connection import wait
+
+        if self._done:
+            raise PolicyError("DemoCollection.result: already collected, or closed")
+        self._done = True
         if not self._procs:
+            self.started = time.perf_counter()
             eps = self._demo.run(self._specs, self._n_steps, self._lockstep)
             return _batch([_pairs(ep) for ep in eps], self._n_steps)
         results: dict[int, tuple[dict[str, NDArray[np.float32]] | None, list[int]]] = {}
         try:
-            for r in self._remotes:
-                try:
-                    status, payload = r.recv()
-                except EOFError:
-                    raise PolicyError("a demonstration process died") from None
-                if status == "error":
-                    raise PolicyError(f"a demonstration process failed:\n{payload}")
-                results.update(payload)
+            pending = list(self._remotes)
+            while pending:  # whichever answers first: a failure is reported at once
+                ready: list[Any] = wait(pending)
+                for r in ready:
+                    pending.remove(r)
+                    try:
+                        status, payload = r.recv()
+                    except EOFError:  # killed (its pipe closed), maybe holding the lock
+                        raise PolicyError("a demonstration process died") from None
+                    if status == "error":
+                        raise PolicyError(f"a demonstration process failed:\n{payload}")
+                    results.update(payload)
         finally:
             self.close()
         return _batch([results[j] for j in range(len(results))], self._n_steps)
 
     def close(self) -> None:
+        self._done = True
         for r in self._remotes:
             r.close()
         for p in self._procs:

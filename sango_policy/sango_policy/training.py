@@ -339,7 +339,6 @@ def train(
 
         reward = reward_preset(cfg.reward_preset)
     demos = None
-    t_demo = time.perf_counter()
     if resume is None and cfg.bc_demo_steps > 0:
         from .pretrain import DemoCollection
 
@@ -413,7 +412,7 @@ def train(
         t_wait = time.perf_counter()
         demo_obs, demo_act = demos.result()
         t_clone = time.perf_counter()
-        collect_s, waited_s = t_clone - t_demo, t_clone - t_wait
+        collect_s, waited_s = t_clone - (demos.started or t_wait), t_clone - t_wait
         acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
         for i in range(cfg.bc_dagger_iters):
             more_obs, more_act = collect_demos(
@@ -442,8 +441,8 @@ def train(
                     "accuracy": acc[-1],
                     "accuracy_per_round": acc,
                     "seconds": {
-                        # from their start, while the envs and the model were built, to the
-                        # last pair; then how much of that training waited for them
+                        # from their start (with env_processes > 1 while the envs and the
+                        # model were built) to the last pair; how much of it training waited
                         "demonstrations": collect_s,
                         "waited_for_demonstrations": waited_s,
                         "cloning_and_dagger": clone_s,

@@ -141,10 +141,6 @@ class _StepChannel:
         self.seq += 1
         self.hdr[0] = self.seq
 
-    def answered(self) -> bool:
-        """Whether the helper has answered the last :meth:`post` (through the slab or not)."""
-        return bool(self.hdr[1] == self.seq)
-
     def reply(
         self,
         remote: Any,
@@ -429,9 +425,9 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
             inline = bool(self.starting) and any(
                 self.envs[i].prepared_episodes == 0 for i in ended
             )
-            for f in self.starting if inline else ():
-                f[0] = 1
             try:
+                for f in self.starting if inline else ():
+                    f[0] = 1
                 for i in ended:
                     infos[i]["terminal_observation"] = {k: v[i].copy() for k, v in obs.items()}
                     self.reset_infos[i] = self.envs[i].begin()
@@ -674,15 +670,20 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         def idle(chan: _StepChannel) -> bool:
             # Waiting for a helper: start one of this process's next episodes while the helper
             # starts one of its own inline, then move this process's people ahead (one env at
-            # a time), so that its next shard has less to do.
-            nonlocal prepare, ahead
-            if prepare is not None and chan.helper_starting[0]:
-                if prepare():
+            # a time), so that its next shard has less to do. An error stops the work and is
+            # raised once every reply is read.
+            nonlocal prepare, ahead, err
+            try:
+                if prepare is not None and chan.helper_starting[0]:
+                    if prepare():
+                        return True
+                    prepare = None  # every local env has its episodes started ahead
+                if ahead is not None and ahead():
                     return True
-                prepare = None  # every local env has its episodes started ahead
-            if ahead is not None and ahead():
-                return True
-            ahead = None  # every local env's people are a step ahead
+            except Exception as e:
+                err = err or e
+                prepare = None
+            ahead = None  # every local env's people are a step ahead, or it failed
             return False
 
         for c, remote in zip(chans, self._remotes, strict=True):  # every reply, as in _run

@@ -250,9 +250,12 @@ def test_demonstrations_collected_in_the_background_are_the_sequential_ones(monk
     scen = ("cog-simple", "cog-complex")
     one_obs, one_act = pretrain.collect_demos(scen, True, 150, 2, observation=OBS)
     bg = pretrain.DemoCollection(scen, True, 150, 2, observation=OBS, processes=2)
+    workers = list(bg._procs)
     time.sleep(0.3)  # the caller's own work meanwhile
     obs, act = bg.result()
-    assert not bg._procs  # joined
+    assert len(workers) == 2 and not any(p.is_alive() for p in workers)
+    with pytest.raises(PolicyError, match="already collected"):
+        bg.result()
     assert act.tobytes() == one_act.tobytes()
     assert all(obs[k].tobytes() == one_obs[k].tobytes() for k in one_obs)
     early = pretrain.DemoCollection(scen, True, 10_000, 2, observation=OBS, processes=2)

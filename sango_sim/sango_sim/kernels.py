@@ -303,6 +303,94 @@ def fits(
 
 
 @njit(cache=True, nogil=True)
+def place_people(
+    rng: np.random.Generator,
+    sizes: np.ndarray,
+    standing: np.ndarray,
+    main_cells: np.ndarray,
+    cell_m: float,
+    keep: np.ndarray,
+    keep_m: float,
+    wall_clear: float,
+    person_clear: float,
+    nearest: np.ndarray,
+    res: float,
+    rows: int,
+    cols: int,
+    model_cdf: np.ndarray,
+    speed_min: float,
+    speed_max: float,
+    n_dest: int,
+    noise_m: float,
+    pos: np.ndarray,
+    model: np.ndarray,
+    speed: np.ndarray,
+    dest_k: np.ndarray,
+    offset: np.ndarray,
+) -> int:
+    """Crowd._place's loop over the groups (``sizes[g]`` people, ``standing[g]``), drawing
+    from ``rng`` exactly what the Python loop drew, in the same order (numba's Generator
+    methods are numpy's algorithms on the same bit generator): per attempt, up to 200, a main
+    region cell (``main_cells``' index) and a jitter of a fifth of a cell, and for a group its
+    ring's angle; once a group fits (``fits``, and ``keep_m`` from every row of ``keep``), its
+    model (``model_cdf``, as bisect_right), speed, destination and waypoint offsets (noisy A*
+    only; the others draw theirs too and keep 0). Fills the output rows of the people placed;
+    returns how many were placed (all of them unless a group found no room)."""
+    two_pi = 2 * np.pi
+    pts = np.empty((int(sizes.max()) if sizes.shape[0] else 0, 2))
+    i = 0
+    for g in range(sizes.shape[0]):
+        size = sizes[g]
+        ring = 0.45 + 0.1 * size if standing[g] else 0.35 + 0.08 * size
+        ok = False
+        for _attempt in range(200):
+            k = rng.integers(0, main_cells.shape[0])
+            cx = (main_cells[k, 1] + 0.5) * cell_m
+            cy = (main_cells[k, 0] + 0.5) * cell_m
+            cx = cx + rng.uniform(-0.2, 0.2) * cell_m
+            cy = cy + rng.uniform(-0.2, 0.2) * cell_m
+            if size == 1:
+                pts[0, 0] = cx
+                pts[0, 1] = cy
+            else:
+                a0 = rng.uniform(0, two_pi)
+                for j in range(size):
+                    a = a0 + (j * 2) * np.pi / size
+                    pts[j, 0] = cx + ring * math.cos(a)
+                    pts[j, 1] = cy + ring * math.sin(a)
+            clear = True
+            for j in range(size):
+                for q in range(keep.shape[0]):
+                    if not math.hypot(pts[j, 0] - keep[q, 0], pts[j, 1] - keep[q, 1]) >= keep_m:
+                        clear = False
+            if clear and fits(
+                pts[:size], pos, i, wall_clear, person_clear, nearest, res, rows, cols
+            ):
+                ok = True
+                break
+        if not ok:
+            return i
+        pos[i : i + size] = pts[:size]
+        u = rng.random()
+        m = 0
+        while m < model_cdf.shape[0] and model_cdf[m] <= u:
+            m += 1
+        spd = rng.uniform(speed_min, speed_max)
+        dk = rng.integers(0, n_dest)
+        for j in range(i, i + size):
+            model[j] = m
+            speed[j] = spd
+            dest_k[j] = dk
+        for j in range(i, i + size):
+            ox = rng.normal(0.0, noise_m)
+            oy = rng.normal(0.0, noise_m)
+            offset[j, 0] = ox if m == ASTAR else 0.0
+            offset[j, 1] = oy if m == ASTAR else 0.0
+        i += size
+    return i
+
+
+@njit(cache=True, nogil=True)
 def first_blocked(
     cells: np.ndarray, res: float, x: float, y: float, dx: int, dy: int, n: int, boundary: int
 ) -> int:

@@ -1,6 +1,6 @@
 """The simulator's fast paths give what the plain computations give, bit for bit: the LiDAR's
 skip table, the flow field's bucket queue, the robot's cached goal distances, the crowd's
-one-draw model choice and the compiled grid helpers (ORCA: tests/sim/test_sim_orca.py)."""
+compiled placement and the compiled grid helpers (ORCA: tests/sim/test_sim_orca.py)."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ from scipy import ndimage
 from sango_sim import kernels
 from sango_sim.config import LidarConfig
 from sango_sim.params import override
+from sango_sim.pedestrians.crowd import Crowd
 from sango_sim.planning.flow import _OFFS, _STEP, FlowField
 from sango_sim.scenarios import get_scenario
 from sango_sim.sensors import Lidar
@@ -144,24 +145,82 @@ def test_flow_field_with_costs_far_apart_takes_the_heap() -> None:
         assert field.dist[r, c] == best
 
 
-@pytest.mark.parametrize(
-    "weights", [(1, 1, 1), (0, 0, 1), (1, 0, 0), (0, 1, 1), (3, 1, 2), (0.2, 0.5, 0.3)]
-)
-def test_model_choice_draws_as_rng_choice(weights: tuple[float, float, float]) -> None:
-    """One uniform double placed in numpy's cumulative distribution: the same models and the
-    same generator state as ``rng.choice(3, p=...)``."""
-    sim = Simulator(get_scenario("cog-simple").config, seed=0)
-    crowd = sim.crowd
-    crowd.cfg = replace(
-        crowd.cfg, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
+def _placed_in_python(crowd: Crowd, keep_clear: list, keep_m: float) -> dict:
+    """What Crowd._place placed before its loop was compiled: the reference, drawing from
+    ``crowd.rng`` with numpy's own calls (``rng.choice`` for the model)."""
+    cfg, rng, n, plan, g = crowd.cfg, crowd.rng, crowd.n, crowd.plan, crowd.grid
+    n_stand = round(n * cfg.standing_group_fraction)
+    n_walk_g = min(round(n * cfg.walking_group_fraction), n - n_stand)
+    sizes: list[tuple[int, bool]] = []
+    for total, standing in ((n_stand, True), (n_walk_g, False)):
+        left = total
+        while left >= cfg.group_size_min:
+            s = min(int(rng.integers(cfg.group_size_min, cfg.group_size_max + 1)), left)
+            if s < cfg.group_size_min:
+                break
+            sizes.append((s, standing))
+            left -= s
+    sizes += [(1, False)] * (n - sum(s for s, _ in sizes))
+    w = np.array([cfg.weight_astar, cfg.weight_sfm, cfg.weight_orca], float)
+    out = {k: np.zeros(n, dtype=t) for k, t in [("model", np.int64), ("dest_k", np.int64)]}
+    out |= {"pos": np.zeros((n, 2)), "offset": np.zeros((n, 2)), "speed": np.zeros(n)}
+    rows, cols = g.cells.shape
+    i = 0
+    for size, standing in sizes:
+        for _ in range(200):
+            c = plan.random_free(rng) + rng.uniform(-0.2, 0.2, 2) * plan.cell_m
+            if size == 1:
+                pts = c[None, :]
+            else:
+                ring = 0.45 + 0.1 * size if standing else 0.35 + 0.08 * size
+                ang = rng.uniform(0, 2 * np.pi) + np.arange(size) * 2 * np.pi / size
+                pts = c + ring * np.stack([np.cos(ang), np.sin(ang)], 1)
+            if all(math.dist(p, q) >= keep_m for p in pts.tolist() for q in keep_clear) and (
+                kernels.fits(pts, out["pos"], i, crowd.radius_m + 0.02,
+                             2 * crowd.radius_m + 0.1, g.nearest_squares,
+                             float(g.resolution_m), rows, cols)
+            ):  # fmt: skip
+                break
+        else:
+            raise AssertionError("the reference placed fewer")
+        out["pos"][i : i + size] = pts
+        model = int(rng.choice(3, p=w / w.sum()))
+        out["model"][i : i + size] = model
+        out["speed"][i : i + size] = rng.uniform(cfg.speed_min_mps, cfg.speed_max_mps)
+        out["dest_k"][i : i + size] = int(rng.integers(len(crowd.destinations)))
+        jit = rng.normal(0.0, cfg.waypoint_noise_m, (size, 2))
+        out["offset"][i : i + size] = jit if model == 0 else 0.0
+        i += size
+    return out
+
+
+@pytest.mark.parametrize("name", ["env-1", "env-2", "env-3", "cog-complex", "cog-simple"])
+@pytest.mark.parametrize("weights", [(1, 1, 1), (0, 0, 1), (1, 0, 0), (3, 1, 2), (0.2, 0.5, 0.3)])
+def test_compiled_placement_places_and_draws_as_the_python_loop(
+    name: str, weights: tuple[float, float, float]
+) -> None:
+    """kernels.place_people (numba's Generator methods on numpy's bit generator) against
+    the Python loop it replaced: the same people, models (``rng.choice`` there), speeds,
+    destinations and offsets, and the generator left in the same state."""
+    cfg = get_scenario(name).config
+    people = replace(
+        cfg.people, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
     )
-    crowd._model_cdf = None
-    crowd.rng = np.random.default_rng(7)
-    ref = np.random.default_rng(7)
-    w = np.array(weights, float)
-    for _ in range(3000):
-        assert crowd._choose_model() == int(ref.choice(3, p=w / w.sum()))
-    assert crowd.rng.bit_generator.state == ref.bit_generator.state
+    sim = Simulator(replace(cfg, people=people), seed=0)
+    keep = [sim.agent_xy, sim.goal_xy]
+    for seed in range(6):
+        crowd = sim.crowd
+        crowd.rng = np.random.default_rng(seed)
+        ref = _placed_in_python(crowd, [tuple(q) for q in keep], 1.3)
+        state = crowd.rng.bit_generator.state
+        crowd.rng = np.random.default_rng(seed)
+        for k in ("pos", "offset", "speed", "model", "dest_k"):
+            getattr(crowd, k)[...] = 0
+        crowd.groups = []
+        crowd._place(keep, 1.3)
+        for k, v in ref.items():
+            assert getattr(crowd, k).tobytes() == v.tobytes(), k
+        assert crowd.rng.bit_generator.state == state
 
 
 def test_goal_distances_follow_a_robot_moved_between_steps() -> None:

@@ -9,7 +9,6 @@ person at least its radius away from walls and static obstacles.
 
 from __future__ import annotations
 
-import bisect
 import math
 
 import numpy as np
@@ -150,45 +149,15 @@ class Crowd:
         self._next_all[2 * k + 1] = field.next_flat
         self._noisy_built[k] = True
 
-    def _choose_model(self) -> int:
-        """A model drawn with the configured weights: what ``rng.choice(3, p=weights / sum)``
-        draws (one uniform double, placed in the cumulative distribution the way numpy
-        places it), from a distribution built once instead of per draw."""
+    def _cdf(self) -> list[float]:
+        """The models' cumulative distribution, built once: the first value above a uniform
+        double (kernels.place_people) is what ``rng.choice(3, p=weights / sum)`` draws."""
         if self._model_cdf is None:
             w = np.array([self.cfg.weight_astar, self.cfg.weight_sfm, self.cfg.weight_orca], float)
             cdf = (w / w.sum()).cumsum()
             cdf /= cdf[-1]
             self._model_cdf = cdf.tolist()
-        return bisect.bisect_right(self._model_cdf, self.rng.random())
-
-    def _fits(
-        self,
-        pts: NDArray[np.float64],
-        placed: NDArray[np.float64],
-        count: int,
-        keep_clear: list[tuple[float, float]],
-        keep_m: float,
-    ) -> bool:
-        """Whether people at ``pts`` (a group) keep clear of obstacles, of the first ``count``
-        people of ``placed``, of each other and of the ``keep_clear`` points."""
-        for x, y in pts.tolist():
-            if not all(math.dist((x, y), q) >= keep_m for q in keep_clear):
-                return False
-        g = self.grid
-        rows, cols = g.cells.shape
-        return bool(
-            kernels.fits(
-                pts,
-                placed,
-                count,
-                self.radius_m + 0.02,
-                2 * self.radius_m + 0.1,
-                g.nearest_squares,
-                float(g.resolution_m),
-                rows,
-                cols,
-            )
-        )
+        return self._model_cdf
 
     def _place(self, keep_clear: list[NDArray[np.float64]], keep_m: float) -> None:
         cfg, rng, n = self.cfg, self.rng, self.n
@@ -207,43 +176,51 @@ class Crowd:
                 left -= s
         used = sum(s for s, _ in sizes)
         sizes += [(1, False)] * (n - used)
-        placed = np.zeros((n, 2))  # rows [:i] are the people placed so far
-        # The points to keep clear of, as floats (math.dist gives the same on either).
-        keep = [(float(q[0]), float(q[1])) for q in keep_clear]
-        plan = self.plan
+        # The attempts, and every draw the placed groups need, in one compiled loop
+        # (kernels.place_people draws what this loop drew in Python, in the same order).
+        plan, g = self.plan, self.grid
+        rows, cols = g.cells.shape
+        size_of = np.array([s for s, _ in sizes], dtype=np.int64)
+        stands = np.array([st for _, st in sizes], dtype=np.bool_)
+        keep = np.array([(float(q[0]), float(q[1])) for q in keep_clear], dtype=float)
+        placed = kernels.place_people(
+            rng,
+            size_of,
+            stands,
+            plan.main_cells,
+            float(plan.cell_m),
+            keep.reshape(-1, 2),
+            float(keep_m),
+            self.radius_m + 0.02,
+            2 * self.radius_m + 0.1,
+            g.nearest_squares,
+            float(g.resolution_m),
+            rows,
+            cols,
+            np.array(self._cdf(), dtype=float),
+            float(cfg.speed_min_mps),
+            float(cfg.speed_max_mps),
+            len(self.destinations),
+            float(cfg.waypoint_noise_m),
+            self.pos,
+            self.model,
+            self.speed,
+            self.dest_k,
+            self.offset,
+        )
+        if placed < n:
+            raise PlacementError(
+                f"people.n_dynamic: could place only {placed} of {n} people in this world; "
+                "lower n_dynamic or use a larger world"
+            )
         i = 0
         for size, standing in sizes:
-            for _attempt in range(200):
-                c = plan.random_free(rng) + rng.uniform(-0.2, 0.2, 2) * plan.cell_m
-                if size == 1:
-                    pts = c[None, :]
-                else:
-                    ring = 0.45 + 0.1 * size if standing else 0.35 + 0.08 * size
-                    ang = rng.uniform(0, 2 * np.pi) + np.arange(size) * 2 * np.pi / size
-                    pts = c + ring * np.stack([np.cos(ang), np.sin(ang)], 1)
-                if self._fits(pts, placed, i, keep, keep_m):
-                    placed[i : i + size] = pts
-                    break
-            else:
-                raise PlacementError(
-                    f"people.n_dynamic: could place only {i} of {n} people in this world; "
-                    "lower n_dynamic or use a larger world"
-                )
-            group = slice(i, i + size)
-            self.pos[group] = pts
-            model = self._choose_model()
-            self.model[group] = model
-            self.speed[group] = rng.uniform(cfg.speed_min_mps, cfg.speed_max_mps)
-            self.standing[group] = standing
-            dk = int(rng.integers(len(self.destinations)))
-            self.dest_k[group] = dk
-            if model == ASTAR and not standing:
-                self._need_noisy(dk)
-            idx = np.arange(i, i + size)
+            self.standing[i : i + size] = standing
+            if self.model[i] == ASTAR and not standing:
+                self._need_noisy(int(self.dest_k[i]))
             if size > 1:
-                self.group_of[group] = len(self.groups)
-                self.groups.append(idx)
-            self._new_offsets(idx)
+                self.group_of[i : i + size] = len(self.groups)
+                self.groups.append(np.arange(i, i + size))
             i += size
 
     def _new_offsets(self, idx: NDArray[np.int64]) -> None:

@@ -37,7 +37,9 @@ class PlanGrid:
         sizes = np.bincount(self.labels.ravel(), minlength=n + 1)
         sizes[0] = 0
         self.main_label = int(np.argmax(sizes)) if n else 0
-        self._main_cells = np.argwhere(self.labels == self.main_label) if n else np.zeros((0, 2))
+        self._main_cells = (
+            np.argwhere(self.labels == self.main_label) if n else np.zeros((0, 2), dtype=np.int64)
+        )
         # Flat index of the nearest free cell of every cell (a person pushed into a blocked one).
         if self.free.any():
             _, idx = ndimage.distance_transform_edt(~self.free, return_indices=True)
@@ -74,6 +76,12 @@ class PlanGrid:
     @property
     def n_main(self) -> int:
         return len(self._main_cells)
+
+    @property
+    def main_cells(self) -> NDArray[np.int64]:
+        """(n_main, 2): row and column of every cell of the main region, in row-major order
+        (``random_free`` draws an index into these)."""
+        return self._main_cells
 
     def flow_next(self, dest: tuple[int, int]) -> NDArray[np.int32]:
         """Every cell's optimal next cell towards ``dest`` with unit costs: the

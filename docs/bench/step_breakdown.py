@@ -26,7 +26,6 @@ from sango_policy.env import SangoEnv
 from sango_policy.metrics import EpisodeStats
 from sango_policy.training import TrainConfig
 from sango_sim.pedestrians.crowd import Crowd
-from sango_sim.pedestrians.orca import OrcaCrowd
 from sango_sim.sensors.lidar import Lidar
 from sango_sim.simulator import Simulator
 
@@ -34,7 +33,6 @@ ROWS = [
     ("env step, all of it", None, None),
     ("simulator step", Simulator, "step"),
     ("  people", Crowd, "step"),
-    ("    ORCA (RVO2 step)", OrcaCrowd, "velocities"),
     ("  LiDAR", Lidar, "scan_both"),
     ("episode start (reset)", SangoEnv, "begin"),
     ("  simulator reset", Simulator, "reset"),

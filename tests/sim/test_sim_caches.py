@@ -83,9 +83,11 @@ def test_static_scans_are_the_kernels_and_cannot_be_corrupted() -> None:
     assert static.flags.writeable and not np.shares_memory(full, static)
 
 
-def test_every_flow_row_the_people_read_is_built(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Before each desired_velocities call, the row every walking person reads holds its
-    field: the unit-cost one, or for noisy A* the field of the costs drawn at reset."""
+def test_every_flow_row_the_people_read_is_built() -> None:
+    """Between steps (where the next substep's preferred velocities read them), the row
+    every walking person reads holds its field: the unit-cost one, or for noisy A* the field
+    of the costs drawn at reset; the compiled step builds a noisy field when a noisy-A*
+    person first heads there, before anyone reads it."""
     sim = Simulator(get_scenario("env-2").config, seed=1)
     crowd = sim.crowd
     plan = crowd.plan
@@ -93,10 +95,9 @@ def test_every_flow_row_the_people_read_is_built(monkeypatch: pytest.MonkeyPatch
         k: FlowField(plan.free, cell, None).next_flat for k, cell in enumerate(crowd._dest_cells)
     }
     noisy: dict[int, np.ndarray] = {}
-    original = kernels.desired_velocities
     checked = 0
 
-    def check(*args: object) -> np.ndarray:
+    def check() -> None:
         nonlocal checked
         for i in np.nonzero(~crowd.standing)[0]:
             k = int(crowd.dest_k[i])
@@ -109,11 +110,10 @@ def test_every_flow_row_the_people_read_is_built(monkeypatch: pytest.MonkeyPatch
             else:
                 np.testing.assert_array_equal(crowd._next_all[2 * k], clean[k])
             checked += 1
-        return original(*args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(kernels, "desired_velocities", check)
     arrivals = crowd.arrivals
     for _ in range(150):
+        check()
         sim.step(8)
     assert crowd.arrivals > arrivals and checked > 0  # destinations changed on the way
 

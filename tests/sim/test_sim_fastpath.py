@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from crowd_reference import crowd_state, reference_step
 from scipy import ndimage
 
 from sango_sim import kernels
@@ -380,11 +381,40 @@ def test_a_step_worked_out_ahead_raises_at_the_step(monkeypatch) -> None:
     sim = Simulator(get_scenario("cog-simple").config, seed=1)
     pos = sim.crowd.pos.copy()
 
-    def boom(h: float) -> None:
+    def boom(n_sub: int, h: float) -> None:
         raise RuntimeError("the people's step failed")
 
-    monkeypatch.setattr(sim.crowd, "_substep", boom)
+    monkeypatch.setattr(sim.crowd, "_advance", boom)
     assert sim.step_ahead()  # the failure is kept for the step it belongs to
     assert sim.crowd.pos.tobytes() == pos.tobytes()
     with pytest.raises(RuntimeError, match="people's step failed"):
         sim.step(0)
+
+
+@pytest.mark.parametrize("name", ["env-1", "env-2", "env-3", "cog-complex", "cog-simple"])
+@pytest.mark.parametrize("react", [False, True])
+@pytest.mark.parametrize("weights", [None, (0.0, 0.0, 1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0)])
+def test_the_compiled_crowd_step_is_the_step_kernel_by_kernel(
+    name: str, react: bool, weights: tuple[float, float, float] | None
+) -> None:
+    """sango_sim.pedestrians.crowd_step against the substeps it replaced, run one kernel at
+    a time with the arrivals' draws made by numpy (tests/sim/crowd_reference.py): the same
+    positions, velocities, destinations, offsets, noisy fields, arrivals and generator state
+    after every step, with and without a robot the people react to."""
+    cfg = get_scenario(name).config
+    people = replace(cfg.people, react_to_robot=react)
+    if weights is not None:
+        people = replace(
+            people, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
+        )
+    cfg = replace(cfg, people=people)
+    fast, ref = Simulator(cfg, seed=4), Simulator(cfg, seed=4)
+    rng = np.random.default_rng(4)
+    arrivals = fast.crowd.arrivals
+    for t in range(160):
+        robot = fast.agent_xy + rng.uniform(-3, 3, 2)
+        robot_vel = rng.uniform(-1, 1, 2)
+        fast.crowd.step(cfg.dt_s, robot, robot_vel)
+        reference_step(ref.crowd, cfg.dt_s, robot, robot_vel)
+        assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
+    assert fast.crowd.arrivals > arrivals or name == "cog-simple"  # new destinations drawn

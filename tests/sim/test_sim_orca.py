@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pyrvo
 import pytest
+from crowd_reference import crowd_state, reference_step
 
 from sango_sim.pedestrians import crowd as crowd_module
 from sango_sim.pedestrians import rvo2
@@ -201,6 +202,7 @@ class _Checked:
         robot_radius_m: float | None = None,
     ) -> None:
         self.fast = OrcaCrowd(pos, max_speed, orca_idx, radius_m, cfg, dt_s, robot_radius_m)
+        self.state, self.robot_args = self.fast.state, self.fast.robot_args  # for crowd_step
         sim = pyrvo.RVOSimulator()
         sim.set_time_step(float(dt_s))
         sim.set_agent_defaults(
@@ -257,14 +259,22 @@ def test_the_crowds_orca_is_rvo2s(
         )
     monkeypatch.setattr(crowd_module, "OrcaCrowd", _Checked)
     _Checked.substeps = 0
-    sim = Simulator(replace(cfg, people=people), seed=3)
+    cfg = replace(cfg, people=people)
+    # The crowd's compiled step (fast) beside the same step run kernel by kernel (ref),
+    # whose ORCA velocities _Checked compares with pyrvo's at every substep.
+    fast, ref = Simulator(cfg, seed=3), Simulator(cfg, seed=3)
     rng = np.random.default_rng(3)
     for t in range(120):
-        if t % 25 == 24:
-            sim.crowd.step(cfg.dt_s)  # no robot given: the simulation keeps the one it holds
-        info = sim.step(int(rng.integers(9)))
-        if info.reached_goal or info.timeout or t == 60:
-            sim.reset()
+        if t % 25 == 24:  # no robot given: the simulation keeps the one it holds
+            fast.crowd.step(cfg.dt_s)
+            reference_step(ref.crowd, cfg.dt_s)
+        robot, robot_vel = fast.agent_xy + rng.uniform(-2, 2, 2), rng.uniform(-1, 1, 2)
+        fast.crowd.step(cfg.dt_s, robot, robot_vel)
+        reference_step(ref.crowd, cfg.dt_s, robot, robot_vel)
+        assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
+        if t == 60:
+            fast.reset()
+            ref.reset()
     assert _Checked.substeps > 100
 
 

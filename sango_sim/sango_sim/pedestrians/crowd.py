@@ -20,12 +20,20 @@ from ..errors import PlacementError
 from ..planning.flow import FlowField, follow_path
 from ..planning.plan_grid import PlanGrid
 from ..worlds.grid import GridMap
+from .crowd_step import crowd_step
 from .orca import OrcaCrowd
+from .rvo2 import Rvo2State
 
 ASTAR, SFM, ORCA = 0, 1, 2
 MODEL_NAMES = ("astar", "sfm", "orca")
 N_DESTINATIONS = 8
 ARRIVE_M = 0.6
+
+_NO_ORCA = Rvo2State(0.1, 1.0, 1, 1.0, 0.3, 1.0)
+"""An RVO2 state of no agents: what the compiled step is handed when nobody walks by ORCA."""
+_NO_ORCA.freeze()
+_NO_ROBOT = np.zeros(4)
+_NO_INDEX = np.zeros(0, dtype=np.int64)
 
 
 class Crowd:
@@ -108,6 +116,14 @@ class Crowd:
             if len(orca_idx)
             else None
         )
+        self._sfm = np.array(
+            [cfg.sfm_tau_s, cfg.sfm_a_people, cfg.sfm_b_people_m, cfg.sfm_a_wall, cfg.sfm_b_wall_m]
+        )
+        st = self._orca.state if self._orca is not None else _NO_ORCA
+        self._orca_state = (
+            st.pos, st.vel, st.pref, st.max_speed, st.radius, st.neighbor_dist, st.horizon,
+            st.max_neighbors, st.order, st.tree, st.box, st.new_vel, st.dt,
+        )  # fmt: skip
 
     # ----------------------------------------------------------------- set-up
     @staticmethod
@@ -223,52 +239,7 @@ class Crowd:
                 self.groups.append(np.arange(i, i + size))
             i += size
 
-    def _new_offsets(self, idx: NDArray[np.int64]) -> None:
-        if len(idx) == 1:
-            self._new_offset(int(idx[0]))
-            return
-        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
-        jit[self.model[idx] != ASTAR] = 0.0
-        self.offset[idx] = jit
-
-    def _new_offset(self, i: int) -> None:
-        """:meth:`_new_offsets` of one person, in scalar indexing (the same draw)."""
-        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (1, 2))
-        self.offset[i] = jit[0] if self.model[i] == ASTAR else 0.0
-
     # ----------------------------------------------------------------- motion
-    def _respawn(self, moving: NDArray[np.int64]) -> None:
-        """People (and whole walking groups) at their destination pick another one."""
-        buf = self._arrived
-        n_arrived = kernels.arrived_into(
-            self.pos, self.destinations, self.dest_k, moving, ARRIVE_M, buf
-        )
-        n_dest = len(self.destinations)
-        if n_arrived == 0 or n_dest < 2:
-            return
-        arrived = buf[:n_arrived]
-        done: set[int] = set()
-        group_of = self.group_of.tolist()
-        for i in arrived.tolist():
-            if i in done:
-                continue
-            g = group_of[i]
-            k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
-            dk = k + (k >= int(self.dest_k[i]))
-            if g >= 0:
-                idx = self.groups[g]
-                self.dest_k[idx] = dk
-            else:  # one person (most arrivals): scalar indexing
-                self.dest_k[i] = dk
-            if self.model[i] == ASTAR:
-                self._need_noisy(dk)
-            if g >= 0:
-                self._new_offsets(idx)
-                done.update(idx.tolist())
-            else:
-                self._new_offset(i)
-            self.arrivals += 1
-
     def step(
         self,
         dt_s: float,
@@ -297,8 +268,7 @@ class Crowd:
             self._robot = ((float(robot_xy[0]), float(robot_xy[1])), v)
         n_sub = max(1, math.ceil(dt_s / self.cfg.substep_s - 1e-9))
         h = dt_s / n_sub
-        for _ in range(n_sub):
-            self._substep(h)
+        self._advance(n_sub, h)
 
     def step_ahead(self, dt_s: float) -> bool:
         """Work out the next :meth:`step` of ``dt_s`` now, while ``pos`` and ``vel`` still show
@@ -328,78 +298,82 @@ class Crowd:
             self._ahead = None
             self.rng.bit_generator.state = self._rng_before_ahead
 
-    def _substep(self, h: float) -> None:
-        cfg = self.cfg
+    def _advance(self, n_sub: int, h: float) -> None:
+        """``n_sub`` substeps of ``h`` s: one compiled call (:mod:`.crowd_step`), and one more
+        after each substep where someone arrives, whose new destinations are drawn here."""
         if not self._moving.size:
             return
-        self._respawn(self._moving)
-        plan = self.plan
-        v_des, new_vel = self._scratch  # every row written below before it is read
-        kernels.desired_velocities(
-            self.pos,
-            self.speed,
-            self.model,
-            self.standing,
-            self.dest_k,
-            self.offset,
-            self._nearest_free,
-            self._next_all,
-            self._dest_flat,
-            self.destinations,
-            plan.free,
-            float(plan.cell_m),
-            self._walk_leader,
-            self._walk_followers,
-            self._slot,
-            h,
-            v_des,
-        )
-        new_vel[...] = v_des
-        grid = self.grid
+        plan, grid = self.plan, self.grid
         rows, cols = grid.cells.shape
-        nearest = grid.nearest_squares
         if self._wall is None:
             self._wall = grid.obstacle_distance(self.pos)
         wd, wu = self._wall
-        if self._any_sfm:
-            kernels.sfm_velocities(
-                self.pos,
-                self.vel,
-                v_des,
-                self.speed,
-                self._is_sfm,
-                wd,
-                wu,
-                self.radius_m,
-                cfg.sfm_tau_s,
-                cfg.sfm_a_people,
-                cfg.sfm_b_people_m,
-                cfg.sfm_a_wall,
-                cfg.sfm_b_wall_m,
-                h,
-                new_vel,
-                *(self._robot[0] if self._robot else (0.0, 0.0)),
-                self.robot_radius_m if self._robot else -1.0,
-            )
+        robot = self._robot
+        (rx, ry), _ = robot if robot else ((0.0, 0.0), None)
         if self._orca is not None:
-            self._orca.velocities(self.pos, self.vel, v_des, self._orca_idx, self._robot, new_vel)
-        pos, vel = np.empty_like(self.pos), np.empty_like(self.pos)
-        kernels.move_people_into(
-            self.pos,
-            new_vel,
-            self.standing,
-            h,
-            self.radius_m,
-            nearest,
-            float(grid.resolution_m),
-            rows,
-            cols,
-            wd,
-            wu,
-            pos,
-            vel,
-        )
+            rob, mode = self._orca.robot_args(robot)
+        else:
+            rob, mode = _NO_ROBOT, 0
+        v_des, new_vel = self._scratch  # every row written before it is read
+        pos, vel = self.pos, self.vel
+        first, arrived_first = 0, False
+        while True:
+            pos, vel, first, n_arrived = crowd_step(
+                first, n_sub, h, arrived_first, pos, vel, self.speed, self.model,
+                self.standing, self.dest_k, self.offset, self._moving, ARRIVE_M, self._arrived,
+                self._nearest_free, self._next_all, self._dest_flat, self.destinations,
+                plan.free, float(plan.cell_m), self._walk_leader, self._walk_followers,
+                self._slot, v_des, new_vel, wd, wu, grid.nearest_squares,
+                float(grid.resolution_m), rows, cols, self.radius_m, self._any_sfm,
+                self._is_sfm, self._sfm, rx, ry, self.robot_radius_m if robot else -1.0,
+                self._orca_idx if self._orca is not None else _NO_INDEX, rob, mode,
+                *self._orca_state,
+            )  # fmt: skip
+            if first == n_sub:
+                break
+            self._respawn(self._arrived[:n_arrived])
+            arrived_first = True
         self.pos, self.vel = pos, vel
+
+    def _respawn(self, arrived: NDArray[np.int64]) -> None:
+        """People (and whole walking groups) who arrived at their destination pick another
+        one, uniform over the others, in ``arrived``'s order (a group moves on with its first
+        member to arrive), and draw new waypoint offsets (kept by noisy A* only)."""
+        n_dest = len(self.destinations)
+        done: set[int] = set()
+        group_of = self.group_of.tolist()
+        for i in arrived.tolist():
+            if i in done:
+                continue
+            g = group_of[i]
+            k = int(self.rng.integers(n_dest - 1))  # uniform over the other destinations
+            dk = k + (k >= int(self.dest_k[i]))
+            if g >= 0:
+                idx = self.groups[g]
+                self.dest_k[idx] = dk
+            else:  # one person (most arrivals): scalar indexing
+                self.dest_k[i] = dk
+            if self.model[i] == ASTAR:
+                self._need_noisy(dk)
+            if g >= 0:
+                self._new_offsets(idx)
+                done.update(idx.tolist())
+            else:
+                self._new_offset(i)
+            self.arrivals += 1
+
+    def _new_offsets(self, idx: NDArray[np.int64]) -> None:
+        if len(idx) == 1:
+            self._new_offset(int(idx[0]))
+            return
+        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (len(idx), 2))
+        jit[self.model[idx] != ASTAR] = 0.0
+        self.offset[idx] = jit
+
+    def _new_offset(self, i: int) -> None:
+        """:meth:`_new_offsets` of one person, in scalar indexing (the same draw)."""
+        jit = self.rng.normal(0.0, self.cfg.waypoint_noise_m, (1, 2))
+        self.offset[i] = jit[0] if self.model[i] == ASTAR else 0.0
 
     # ----------------------------------------------------------------- queries
     def path_of(self, i: int) -> list[tuple[int, int]]:

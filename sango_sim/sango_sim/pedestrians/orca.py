@@ -57,6 +57,17 @@ class OrcaCrowd:
             st.radius[n] = float(robot_radius_m) + 0.02
         self._no_robot = np.zeros(4)
 
+    def robot_args(
+        self, robot: tuple[tuple[float, float], tuple[float, float]] | None
+    ) -> tuple[NDArray[np.float64], int]:
+        """The compiled step's robot arguments: (x, y, vx, vy) and the mode (0: no robot in
+        the simulation; 1: it keeps what the simulation holds; 2: set to ``robot``)."""
+        if self.robot_id is None:
+            return self._no_robot, 0
+        if robot is None:
+            return self._no_robot, 1
+        return np.array([robot[0][0], robot[0][1], robot[1][0], robot[1][1]], float), 2
+
     def velocities(
         self,
         pos: NDArray[np.float64],
@@ -70,12 +81,7 @@ class OrcaCrowd:
         (position, velocity) of the robot when it is in the simulation (None: it keeps what
         the simulation holds). With ``out`` (one row per person), they are written into its
         rows ``orca_idx``, which is returned."""
-        if self.robot_id is None:
-            mode, rob = 0, self._no_robot
-        elif robot is None:
-            mode, rob = 1, self._no_robot
-        else:
-            mode, rob = 2, np.array([robot[0][0], robot[0][1], robot[1][0], robot[1][1]], float)
+        rob, mode = self.robot_args(robot)
         st = self.state
         # The compiled step indexes without bounds checks: wrong shapes must not reach it
         # (it checks orca_idx itself, without a Python-level pass over it each substep).

@@ -22,6 +22,7 @@ from sango_sim.warmup import STEPS, timed_warmup
 KERNEL_MODULES = (
     "sango_sim.kernels",
     "sango_sim.pedestrians.rvo2",
+    "sango_sim.pedestrians.crowd_step",
     "sango_grouping.kernels",
     "sango_grouping.dbscan",
     "sango_policy.metrics",

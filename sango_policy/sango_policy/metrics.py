@@ -257,6 +257,26 @@ def person_distances(people_xy: NDArray[np.float64], ax: float, ay: float) -> ND
     return out
 
 
+@njit(cache=True, nogil=True)
+def clear_of_people(
+    people_xy: NDArray[np.float64],
+    px: float,
+    py: float,
+    agent_m: float,
+    person_m: float,
+    margin_m: float,
+) -> bool:
+    """Whether a robot disc at (px, py) keeps more than ``margin_m`` from every person's disc:
+    ``gap.min() > margin_m`` for ``gap = np.hypot(*(people_xy - (px, py)).T) - agent_m -
+    person_m``, true with no people, false at a NaN (the baselines' move check,
+    :func:`sango_policy.agents.baselines._safe`, without the temporaries)."""
+    for i in range(people_xy.shape[0]):
+        gap = np.hypot(people_xy[i, 0] - px, people_xy[i, 1] - py) - agent_m - person_m
+        if not gap > margin_m:
+            return False
+    return True
+
+
 @njit(cache=True, nogil=True, boundscheck=True)
 def step_geometry(
     gap: NDArray[np.float64],

@@ -106,6 +106,8 @@ class Simulator:
         self.t = 0
         self.episode = -1
         self._distances: tuple[_GoalKey, tuple[float, float]] | None = None
+        self._waypoint: tuple[tuple[float, float, float, GoalPath], NDArray[np.float64]] | None
+        self._waypoint = None
         self.reset(seed)
 
     # ----------------------------------------------------------------- episode
@@ -290,5 +292,12 @@ class Simulator:
         return self.goal_path.geodesic_m(xy)
 
     def waypoint(self, lookahead_m: float = 1.0) -> NDArray[np.float64]:
-        """The point ``lookahead_m`` along the static shortest path to the goal."""
-        return self.goal_path.waypoint(self.agent_xy, lookahead_m)
+        """The point ``lookahead_m`` along the static shortest path to the goal (a new array).
+
+        The observation and a demonstrator both ask for it at the same point in a step, so
+        the last answer is kept with the point, the look-ahead and the goal it was for."""
+        x, y = float(self.agent_xy[0]), float(self.agent_xy[1])
+        key = (x, y, float(lookahead_m), self.goal_path)
+        if self._waypoint is None or self._waypoint[0] != key:
+            self._waypoint = (key, self.goal_path.waypoint(self.agent_xy, lookahead_m))
+        return self._waypoint[1].copy()

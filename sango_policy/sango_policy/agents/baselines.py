@@ -11,6 +11,7 @@ from sango_sim.planning.plan_grid import PlanGrid
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
 
+from ..metrics import clear_of_people
 from .protocol import Observation
 
 if TYPE_CHECKING:
@@ -29,9 +30,17 @@ def _safe(sim: Simulator, action: int, margin_m: float) -> bool:
     ax, ay = float(sim.agent_xy[0]), float(sim.agent_xy[1])
     if sim.grid.first_blocked(ax, ay, dx, dy, step) != FREE:
         return False
-    p = sim.agent_xy + KING_MOVES[action] * step * res
-    gap = np.hypot(*(sim.crowd.pos - p).T) - sim.config.agent.radius_m - sim.crowd.radius_m
-    return bool(len(gap) == 0 or gap.min() > margin_m)
+    hop = step * res
+    return bool(
+        clear_of_people(
+            sim.crowd.pos,
+            ax + dx * hop,
+            ay + dy * hop,
+            sim.config.agent.radius_m,
+            sim.crowd.radius_m,
+            margin_m,
+        )
+    )
 
 
 _MOVES = [(int(dx), int(dy)) for dx, dy in KING_MOVES]

@@ -2,12 +2,6 @@
 mix, driven by the shipped model).
 
 Usage: .venv/bin/python docs/bench/cache_hits.py STEPS   (output: docs/bench/cache-hits.txt)
-
-Dijkstras are counted where Python calls kernels.flow_field: at resets (the robot's goal
-field, the noisy-A* fields the people placed need, the unit-cost fields the PlanGrid does not
-hold yet). The noisy fields of destinations taken later are built inside the compiled crowd
-step (sango_sim.pedestrians.crowd_step), so they are counted from each crowd's built flags
-at its episode's end instead.
 """
 
 import sys
@@ -20,6 +14,7 @@ from sango_policy.agents.ppo import load_ppo, model_observation_config
 from sango_policy.env import SangoEnv
 from sango_policy.reward import reward_preset
 from sango_sim import kernels
+from sango_sim.pedestrians import crowd as crowd_mod
 from sango_sim.planning import plan_grid as plan_mod
 from sango_sim.sensors import lidar as lidar_mod
 
@@ -64,6 +59,15 @@ def fn(self, dest):
 
 
 plan_mod.PlanGrid.flow_next = fn
+orig_nn = crowd_mod.Crowd._need_noisy
+
+
+def nn(self, k):
+    cnt["noisy built"] += not self._noisy_built[k]
+    return orig_nn(self, k)
+
+
+crowd_mod.Crowd._need_noisy = nn
 path = str(
     Path(__file__).resolve().parents[2]
     / "sango_policy/sango_policy/models/mosang-eval-grouping.zip"
@@ -85,13 +89,10 @@ for k in range(steps):
     a, _ = model.predict(obs, deterministic=True)
     obs, r, term, trunc, info = env.step(int(a))
     if term or trunc:
-        # noisy-A* fields are built when first needed, at the reset or in the compiled step
-        cnt["noisy built"] += int(env.world.sim.crowd._noisy_built.sum())
         phase[0] = "reset"
         obs, info = env.reset(seed=k + 1)
         resets += 1
         phase[0] = "step"
-cnt["noisy built"] += int(env.world.sim.crowd._noisy_built.sum())
 print(f"{steps} steps, {resets} resets")
 for k, v in sorted(cnt.items()):
     print(f"  {k}: {v}  ({v / resets:.2f} per reset)")

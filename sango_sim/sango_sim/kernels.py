@@ -335,7 +335,12 @@ def place_people(
     ring's angle; once a group fits (``fits``, and ``keep_m`` from every row of ``keep``), its
     model (``model_cdf``, as bisect_right), speed, destination and waypoint offsets (noisy A*
     only; the others draw theirs too and keep 0). Fills the output rows of the people placed;
-    returns how many were placed (all of them unless a group found no room)."""
+    returns how many were placed (all of them unless a group found no room).
+
+    One difference from the Python loop, in principle only: the keep-clear distance is libm's
+    hypot here and was CPython's math.dist there, which differ in the last bit for about one
+    pair of points in 200, so a point within about 1e-16 m of ``keep_m`` could be judged the
+    other way. None did in the tests or the trace hashes."""
     two_pi = 2 * np.pi
     pts = np.empty((int(sizes.max()) if sizes.shape[0] else 0, 2))
     i = 0

@@ -1,5 +1,7 @@
-"""The crowd's step as it ran before it was compiled into one call: the reference the tests
-hold the compiled step (sango_sim.pedestrians.crowd_step) to, bit for bit.
+"""The crowd's step as it ran before it was compiled into one call (fac40fb's
+Crowd._substep and _respawn, with the same buffers): the reference the tests hold the
+compiled step (sango_sim.pedestrians.crowd_step) to, bit for bit, and docs/bench/crowd_step.py
+times it against.
 
 Each substep: the arrivals' new destinations and offsets drawn with numpy's own calls, then
 the kernels one by one with the ORCA step through ``crowd._orca.velocities`` (which
@@ -24,24 +26,34 @@ def _new_offsets(crowd: Crowd, idx: np.ndarray) -> None:
 
 
 def _respawn(crowd: Crowd) -> None:
-    arrived = kernels.arrived(crowd.pos, crowd.destinations, crowd.dest_k, crowd._moving, ARRIVE_M)
+    buf = crowd._arrived
+    n_arrived = kernels.arrived_into(
+        crowd.pos, crowd.destinations, crowd.dest_k, crowd._moving, ARRIVE_M, buf
+    )
     n_dest = len(crowd.destinations)
-    if len(arrived) == 0 or n_dest < 2:
+    if n_arrived == 0 or n_dest < 2:
         return
     done: set[int] = set()
-    for i in arrived.tolist():
+    group_of = crowd.group_of.tolist()
+    for i in buf[:n_arrived].tolist():
         if i in done:
             continue
-        g = int(crowd.group_of[i])
+        g = group_of[i]
         k = int(crowd.rng.integers(n_dest - 1))
         dk = k + (k >= int(crowd.dest_k[i]))
-        idx = crowd.groups[g] if g >= 0 else np.array([i])
-        crowd.dest_k[idx] = dk
+        if g >= 0:
+            idx = crowd.groups[g]
+            crowd.dest_k[idx] = dk
+        else:
+            crowd.dest_k[i] = dk
         if crowd.model[i] == ASTAR:
             crowd._need_noisy(dk)
-        _new_offsets(crowd, idx)
         if g >= 0:
+            _new_offsets(crowd, idx)
             done.update(idx.tolist())
+        else:
+            jit = crowd.rng.normal(0.0, crowd.cfg.waypoint_noise_m, (1, 2))
+            crowd.offset[i] = jit[0] if crowd.model[i] == ASTAR else 0.0
         crowd.arrivals += 1
 
 
@@ -50,13 +62,13 @@ def _substep(crowd: Crowd, h: float, robot: Any) -> None:
         return
     _respawn(crowd)
     plan, cfg = crowd.plan, crowd.cfg
-    v_des = np.empty_like(crowd.pos)
+    v_des, new_vel = crowd._scratch
     kernels.desired_velocities(
         crowd.pos, crowd.speed, crowd.model, crowd.standing, crowd.dest_k, crowd.offset,
         crowd._nearest_free, crowd._next_all, crowd._dest_flat, crowd.destinations, plan.free,
         float(plan.cell_m), crowd._walk_leader, crowd._walk_followers, crowd._slot, h, v_des,
     )  # fmt: skip
-    new_vel = v_des.copy()
+    new_vel[...] = v_des
     grid = crowd.grid
     rows, cols = grid.cells.shape
     if crowd._wall is None:

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from sango_sim import kernels
 from sango_sim.pedestrians import ASTAR
+from sango_sim.pedestrians import crowd as crowd_module
 from sango_sim.planning import plan_grid
 from sango_sim.planning.flow import _OFFS, _STEP, FlowField
 from sango_sim.scenarios import get_scenario
@@ -83,11 +84,12 @@ def test_static_scans_are_the_kernels_and_cannot_be_corrupted() -> None:
     assert static.flags.writeable and not np.shares_memory(full, static)
 
 
-def test_every_flow_row_the_people_read_is_built() -> None:
-    """Between steps (where the next substep's preferred velocities read them), the row
-    every walking person reads holds its field: the unit-cost one, or for noisy A* the field
-    of the costs drawn at reset; the compiled step builds a noisy field when a noisy-A*
-    person first heads there, before anyone reads it."""
+def test_every_flow_row_the_people_read_is_built(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Before each call of the compiled crowd step (whose preferred velocities read them),
+    the row every walking person reads holds its field: the unit-cost one, or for noisy A*
+    the field of the costs drawn at reset. dest_k changes only between those calls (the
+    arrivals' new destinations, drawn in Python, which builds a noisy field when a noisy-A*
+    person first heads there)."""
     sim = Simulator(get_scenario("env-2").config, seed=1)
     crowd = sim.crowd
     plan = crowd.plan
@@ -95,9 +97,10 @@ def test_every_flow_row_the_people_read_is_built() -> None:
         k: FlowField(plan.free, cell, None).next_flat for k, cell in enumerate(crowd._dest_cells)
     }
     noisy: dict[int, np.ndarray] = {}
+    original = crowd_module.crowd_step
     checked = 0
 
-    def check() -> None:
+    def check(*args: Any) -> Any:
         nonlocal checked
         for i in np.nonzero(~crowd.standing)[0]:
             k = int(crowd.dest_k[i])
@@ -110,10 +113,11 @@ def test_every_flow_row_the_people_read_is_built() -> None:
             else:
                 np.testing.assert_array_equal(crowd._next_all[2 * k], clean[k])
             checked += 1
+        return original(*args)
 
+    monkeypatch.setattr(crowd_module, "crowd_step", check)
     arrivals = crowd.arrivals
     for _ in range(150):
-        check()
         sim.step(8)
     assert crowd.arrivals > arrivals and checked > 0  # destinations changed on the way
 

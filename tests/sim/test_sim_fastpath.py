@@ -14,7 +14,9 @@ from scipy import ndimage
 
 from sango_sim import kernels
 from sango_sim.config import LidarConfig
+from sango_sim.errors import PlacementError
 from sango_sim.params import override
+from sango_sim.pedestrians import crowd as crowd_module
 from sango_sim.pedestrians.crowd import Crowd
 from sango_sim.planning.flow import _OFFS, _STEP, FlowField
 from sango_sim.scenarios import get_scenario
@@ -165,6 +167,8 @@ def _placed_in_python(crowd: Crowd, keep_clear: list, keep_m: float) -> dict:
     w = np.array([cfg.weight_astar, cfg.weight_sfm, cfg.weight_orca], float)
     out = {k: np.zeros(n, dtype=t) for k, t in [("model", np.int64), ("dest_k", np.int64)]}
     out |= {"pos": np.zeros((n, 2)), "offset": np.zeros((n, 2)), "speed": np.zeros(n)}
+    out |= {"standing": np.zeros(n, dtype=bool), "group_of": np.full(n, -1, dtype=np.int64)}
+    groups: list[np.ndarray] = []
     rows, cols = g.cells.shape
     i = 0
     for size, standing in sizes:
@@ -191,18 +195,26 @@ def _placed_in_python(crowd: Crowd, keep_clear: list, keep_m: float) -> dict:
         out["dest_k"][i : i + size] = int(rng.integers(len(crowd.destinations)))
         jit = rng.normal(0.0, cfg.waypoint_noise_m, (size, 2))
         out["offset"][i : i + size] = jit if model == 0 else 0.0
+        out["standing"][i : i + size] = standing
+        if size > 1:
+            out["group_of"][i : i + size] = len(groups)
+            groups.append(np.arange(i, i + size))
         i += size
+    out["groups"] = np.concatenate(groups) if groups else np.zeros(0, dtype=np.int64)
     return out
 
 
 @pytest.mark.parametrize("name", ["env-1", "env-2", "env-3", "cog-complex", "cog-simple"])
-@pytest.mark.parametrize("weights", [(1, 1, 1), (0, 0, 1), (1, 0, 0), (3, 1, 2), (0.2, 0.5, 0.3)])
+@pytest.mark.parametrize(
+    "weights", [(1, 1, 1), (0, 0, 1), (1, 0, 0), (0, 1, 1), (3, 1, 2), (0.2, 0.5, 0.3)]
+)
 def test_compiled_placement_places_and_draws_as_the_python_loop(
     name: str, weights: tuple[float, float, float]
 ) -> None:
     """kernels.place_people (numba's Generator methods on numpy's bit generator) against
     the Python loop it replaced: the same people, models (``rng.choice`` there), speeds,
-    destinations and offsets, and the generator left in the same state."""
+    destinations, offsets, standing and walking groups, and the generator left in the same
+    state."""
     cfg = get_scenario(name).config
     people = replace(
         cfg.people, weight_astar=weights[0], weight_sfm=weights[1], weight_orca=weights[2]
@@ -215,13 +227,22 @@ def test_compiled_placement_places_and_draws_as_the_python_loop(
         ref = _placed_in_python(crowd, [tuple(q) for q in keep], 1.3)
         state = crowd.rng.bit_generator.state
         crowd.rng = np.random.default_rng(seed)
-        for k in ("pos", "offset", "speed", "model", "dest_k"):
+        for k in ("pos", "offset", "speed", "model", "dest_k", "standing"):
             getattr(crowd, k)[...] = 0
+        crowd.group_of[...] = -1
         crowd.groups = []
         crowd._place(keep, 1.3)
+        groups = np.concatenate(crowd.groups) if crowd.groups else np.zeros(0, dtype=np.int64)
         for k, v in ref.items():
-            assert getattr(crowd, k).tobytes() == v.tobytes(), k
+            got = groups if k == "groups" else getattr(crowd, k)
+            assert got.tobytes() == v.tobytes(), k
         assert crowd.rng.bit_generator.state == state
+
+
+def test_a_crowd_with_no_room_is_refused_with_the_count_placed() -> None:
+    cfg = get_scenario("env-1").config
+    with pytest.raises(PlacementError, match=r"could place only \d+ of 5000 people"):
+        Simulator(replace(cfg, people=replace(cfg.people, n_dynamic=5000)), seed=0)
 
 
 def test_goal_distances_follow_a_robot_moved_between_steps() -> None:
@@ -307,8 +328,6 @@ def test_people_stepped_ahead_move_and_draw_as_stepped_in_turn(name: str) -> Non
 
 def test_a_step_ahead_that_draws_once_more_is_caught(monkeypatch) -> None:
     """The check above fails for a step_ahead that draws one number more than the step."""
-    from sango_sim.pedestrians.crowd import Crowd
-
     step_ahead = Crowd.step_ahead
 
     def drawing_once_more(self, dt_s: float) -> bool:
@@ -418,3 +437,87 @@ def test_the_compiled_crowd_step_is_the_step_kernel_by_kernel(
         reference_step(ref.crowd, cfg.dt_s, robot, robot_vel)
         assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
     assert fast.crowd.arrivals > arrivals or name == "cog-simple"  # new destinations drawn
+
+
+def _twins(name: str, **people: object) -> tuple[Simulator, Simulator]:
+    cfg = get_scenario(name).config
+    cfg = replace(cfg, people=replace(cfg.people, **people))
+    return Simulator(cfg, seed=5), Simulator(cfg, seed=5)
+
+
+def test_one_destination_means_no_arrivals_and_no_draws(monkeypatch) -> None:
+    """With a single destination nobody takes a new one (nothing is drawn), as before."""
+    monkeypatch.setattr(crowd_module, "N_DESTINATIONS", 1)
+    fast, ref = _twins("env-2")
+    assert len(fast.crowd.destinations) == 1
+    for t in range(150):
+        fast.crowd.step(fast.config.dt_s)
+        reference_step(ref.crowd, ref.config.dt_s)
+        assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
+    assert fast.crowd.arrivals == 0
+
+
+def test_arrivals_are_checked_once_a_substep() -> None:
+    """Every destination at one point: a person who arrives takes another destination at the
+    same point, and must not be counted as arriving again until the next substep (the
+    compiled step resumes past the substep's arrival check)."""
+    fast, ref = _twins("env-1", weight_astar=0.0)  # no noisy fields: destinations are free
+    for sim in (fast, ref):
+        c = sim.crowd
+        c.destinations[:] = c.destinations[0]
+        c.pos[c._moving[:3]] = c.destinations[0]  # three arrive at the first substep
+    for t in range(40):
+        fast.crowd.step(fast.config.dt_s)
+        reference_step(ref.crowd, ref.config.dt_s)
+        assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
+    assert fast.crowd.arrivals >= 3
+
+
+def test_the_compiled_step_in_the_simulator_with_resets() -> None:
+    """Simulator.step's plumbing (the robot's position and velocity for people who react to
+    it) and resets, with the crowd stepped by the compiled step and by the reference."""
+    fast, ref = _twins("env-1", react_to_robot=True)
+    rng = np.random.default_rng(5)
+
+    def by_reference(sim: Simulator) -> None:
+        c = sim.crowd
+        c.step = lambda dt, xy=None, vel=None: reference_step(c, dt, xy, vel)  # type: ignore[method-assign]
+
+    by_reference(ref)
+    for t in range(300):
+        a = int(rng.integers(9))
+        i, j = fast.step(a), ref.step(a)
+        assert crowd_state(fast.crowd) == crowd_state(ref.crowd), t
+        assert i.people_gap_m.tobytes() == j.people_gap_m.tobytes()
+        if i.reached_goal or i.timeout or t % 70 == 69:
+            fast.reset()
+            ref.reset()
+            by_reference(ref)
+
+
+def test_the_waypoint_kept_for_the_step_follows_the_robot_goal_and_lookahead() -> None:
+    sim = Simulator(get_scenario("env-1").config, seed=3)
+    gp = sim.goal_path
+    first = sim.waypoint(1.0)
+    first[:] = -1.0  # a caller's copy: changing it changes nothing kept
+    assert sim.waypoint(1.0).tobytes() == gp.waypoint(sim.agent_xy, 1.0).tobytes()
+    assert sim.waypoint(2.0).tobytes() == gp.waypoint(sim.agent_xy, 2.0).tobytes()
+    sim.agent_xy = sim.grid.center_of(*np.nonzero(sim._world.path_mask))[11]
+    assert sim.waypoint(1.0).tobytes() == gp.waypoint(sim.agent_xy, 1.0).tobytes()
+    sim.reset(seed=9)  # a new goal, a new goal path
+    assert sim.goal_path is not gp
+    assert sim.waypoint(1.0).tobytes() == sim.goal_path.waypoint(sim.agent_xy, 1.0).tobytes()
+
+
+def test_the_compiled_crowd_steps_cache_goes_stale_with_its_callees() -> None:
+    """crowd_step's machine code holds the kernels it calls, in two other files: its disk
+    cache is stamped with theirs too, so an edit there recompiles it (numba alone would
+    compare only crowd_step.py's own stamp)."""
+    import os
+
+    from sango_sim.pedestrians import crowd_step as cs
+    from sango_sim.pedestrians import rvo2
+
+    stamp = cs.crowd_step._cache._cache_file._source_stamp
+    deps = [(os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size) for m in (kernels, rvo2)]
+    assert stamp[1] == tuple(deps)

@@ -15,7 +15,7 @@ import pytest
 
 from sango_sim import kernels
 from sango_sim.params import override
-from sango_sim.pedestrians import rvo2
+from sango_sim.pedestrians import crowd_step, rvo2
 from sango_sim.scenarios import SCENARIOS, get_scenario
 from sango_sim.simulator import Simulator
 from sango_sim.warmup import kernel_stats, run_scenarios, signatures
@@ -40,18 +40,39 @@ def test_the_whole_stack_warmup_lists_every_module_with_cached_kernels() -> None
     assert set(KERNEL_MODULES) == _modules_with_cached_kernels()
 
 
+THROUGH_CALLERS = {
+    "sango_sim.kernels.fits": "sango_sim.kernels.place_people",
+    **{
+        f"sango_sim.{k}": "sango_sim.pedestrians.crowd_step.crowd_step"
+        for k in (
+            "kernels.arrived_into",
+            "kernels.desired_velocities",
+            "kernels.sfm_velocities",
+            "kernels.move_people_into",
+            "pedestrians.rvo2.people_step",
+        )
+    },
+}
+"""Public kernels a run reaches only through another kernel (named here), which holds their
+code: loaded from the cache, the caller leaves them without a signature of their own."""
+
+
 def test_sim_warmup_reaches_every_simulator_kernel() -> None:
+    modules = [kernels, rvo2, crowd_step]
     run_scenarios()
-    after = signatures([kernels, rvo2])
+    after = signatures(modules)
     # Kernels called only from other kernels (the _helpers) are compiled into their callers.
     public = [k for k in after if not k.rsplit(".", 1)[1].startswith("_")]
-    assert public and all(after[k] >= 1 for k in public), after
+    missed = [k for k in public if after[k] < 1 and k not in THROUGH_CALLERS]
+    assert public and not missed, after
+    for callee, caller in THROUGH_CALLERS.items():
+        assert callee in after and after[caller] >= 1, (callee, caller)
     for name in SCENARIOS:  # longer episodes, people reacting to the robot: nothing new
         cfg = override(get_scenario(name).config, {"people": {"react_to_robot": True}})
         sim = Simulator(cfg, seed=5)
         for k in range(12):
             sim.step(k % 9)
-    assert signatures([kernels, rvo2]) == after
+    assert signatures(modules) == after
 
 
 def test_whole_stack_warmup_covers_training_and_evaluation_paths() -> None:

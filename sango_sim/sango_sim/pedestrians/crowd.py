@@ -98,7 +98,7 @@ class Crowd:
         self._walk_followers = np.array(followers, dtype=np.int64)
         self._slot = np.array(slots, dtype=float).reshape(-1, 2)
         self._moving = np.nonzero(~self.standing)[0]
-        self._arrived = np.empty(n, dtype=np.int64)  # _respawn's buffer
+        self._arrived = np.empty(n, dtype=np.int64)  # who arrived, filled by crowd_step
         self._is_sfm = (self.model == SFM) & ~self.standing
         self._any_sfm = bool(self._is_sfm.any())
         orca_idx = np.nonzero((self.model == ORCA) & ~self.standing)[0]
@@ -193,7 +193,8 @@ class Crowd:
         used = sum(s for s, _ in sizes)
         sizes += [(1, False)] * (n - used)
         # The attempts, and every draw the placed groups need, in one compiled loop
-        # (kernels.place_people draws what this loop drew in Python, in the same order).
+        # (kernels.place_people; tests/sim/test_sim_fastpath.py holds it to the Python loop
+        # it replaced, _placed_in_python there).
         plan, g = self.plan, self.grid
         rows, cols = g.cells.shape
         size_of = np.array([s for s, _ in sizes], dtype=np.int64)
@@ -315,6 +316,8 @@ class Crowd:
         else:
             rob, mode = _NO_ROBOT, 0
         v_des, new_vel = self._scratch  # every row written before it is read
+        # The shapes are the crowd's own (fixed at construction), so none of the ORCA step's
+        # shape checks (OrcaCrowd.velocities) is needed before the compiled call.
         pos, vel = self.pos, self.vel
         first, arrived_first = 0, False
         while True:

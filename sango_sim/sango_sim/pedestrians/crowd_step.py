@@ -12,6 +12,10 @@ kernel, tests/sim/crowd_reference.py).
 
 from __future__ import annotations
 
+import os
+from types import ModuleType
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -80,7 +84,8 @@ def crowd_step(
     where someone arrives at a destination (with two or more destinations to choose from):
     returns the new positions and velocities (new arrays; the old ones are left as they are),
     the substep it stopped at (``n_sub`` when it did them all) and how many arrived there
-    (their rows, in ``moving``'s order, in ``arrived``). The caller draws their new
+    (their rows, in ``moving``'s order, in ``arrived``). Stopped before any substep ran, it
+    returns ``pos`` and ``vel`` themselves. The caller draws their new
     destinations and calls again from that substep with ``arrived_first``, which skips the
     first substep's arrivals. Each substep: preferred velocities, new velocities (the
     preferred ones; social forces for the ``is_sfm`` people when ``any_sfm``, ``sfm``
@@ -115,3 +120,28 @@ def crowd_step(
         )  # fmt: skip
         pos, vel = new_pos, out_vel
     return pos, vel, n_sub, 0
+
+
+def _stamp_with_callees(dispatcher: Any, *modules: ModuleType) -> None:
+    """Make ``dispatcher``'s disk cache stale when any of ``modules`` changes, not only its
+    own file: numba judges a cached function by its own source file's stamp, but a cached
+    caller holds its callees' machine code, so an edit to kernels.py or rvo2.py alone would
+    otherwise leave Crowd.step running the old kernels. The stamp saved with the cache and
+    compared on loading becomes (its own, each module's (mtime, size)). numba's cache object
+    is not public API (numba is pinned, constraints.txt); if its layout is not the one this
+    expects, caching is turned off for the dispatcher instead (compiled once per process)."""
+    cache: Any = getattr(dispatcher, "_cache", None)
+    cache_file: Any = getattr(cache, "_cache_file", None)
+    stamp = getattr(cache_file, "_source_stamp", None)
+    if stamp is None:
+        if hasattr(cache, "disable"):
+            cache.disable()
+        return
+    deps = []
+    for m in modules:
+        st = os.stat(m.__file__ or "")
+        deps.append((st.st_mtime, st.st_size))
+    cache_file._source_stamp = (stamp, tuple(deps))
+
+
+_stamp_with_callees(crowd_step, kernels, rvo2)

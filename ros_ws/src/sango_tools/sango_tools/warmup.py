@@ -58,6 +58,11 @@ def warm_up(names: Iterable[str] | None = None, steps: int = STEPS, seed: int = 
     pts = np.array([[0.0, 0.0], [1.0, 0.0], [0.5, 0.5]])
     labels, core = dbscan(pts, 1.5, 3)
     groups_from_labels(pts, labels, core, np.arange(len(pts)), 0.0)
+    # The warm start's demonstrator (its move check is a kernel of its own).
+    from sango_policy.agents.baselines import WaypointAgent
+
+    world = SangoWorld(get_scenario("env-1").config, cfg, seed=seed)
+    WaypointAgent().act(world)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -513,11 +513,12 @@ def test_the_compiled_crowd_steps_cache_goes_stale_with_its_callees() -> None:
     """crowd_step's machine code holds the kernels it calls, in two other files: its disk
     cache is stamped with theirs too, so an edit there recompiles it (numba alone would
     compare only crowd_step.py's own stamp)."""
-    import os
+    import hashlib
+    from pathlib import Path
 
     from sango_sim.pedestrians import crowd_step as cs
     from sango_sim.pedestrians import rvo2
 
     stamp = cs.crowd_step._cache._cache_file._source_stamp
-    deps = [(os.stat(m.__file__).st_mtime, os.stat(m.__file__).st_size) for m in (kernels, rvo2)]
+    deps = [hashlib.sha256(Path(m.__file__).read_bytes()).digest() for m in (kernels, rvo2)]
     assert stamp[1] == tuple(deps)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -125,3 +126,36 @@ def test_kernel_stats_counts_this_process() -> None:
     run_scenarios(["cog-simple"], steps=1)
     compiled, loaded = kernel_stats()
     assert compiled + loaded > 0
+
+
+@pytest.mark.slow
+def test_an_edit_to_a_callee_recompiles_the_cached_crowd_step(tmp_path: Path) -> None:
+    """On a copy of sango_sim with its own cache: a second run loads crowd_step from the
+    cache, touching kernels.py changes nothing, and an edit to rvo2.py (one of the files
+    whose kernels its machine code holds) makes the next run compile it again."""
+    src = tmp_path / "sango_sim"
+    shutil.copytree(ROOT / "sango_sim", src, ignore=shutil.ignore_patterns("__pycache__"))
+    env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    check = (
+        "from sango_sim.pedestrians.crowd_step import crowd_step\n"
+        "from sango_sim.scenarios import get_scenario\n"
+        "from sango_sim.simulator import Simulator\n"
+        "Simulator(get_scenario('env-1').config, seed=0).step(0)\n"
+        "print(len(crowd_step.stats.cache_hits), len(crowd_step.stats.cache_misses))\n"
+    )
+
+    def run() -> tuple[int, int]:
+        out = subprocess.run(
+            [sys.executable, "-c", check], env=env, capture_output=True, text=True, timeout=600
+        )
+        assert out.returncode == 0, out.stderr
+        hits, misses = (int(x) for x in out.stdout.split())
+        return hits, misses
+
+    assert run() == (0, 1)
+    assert run() == (1, 0)
+    (src / "sango_sim" / "kernels.py").touch()
+    assert run() == (1, 0)
+    with open(src / "sango_sim" / "pedestrians" / "rvo2.py", "a") as f:
+        f.write("# an edit\n")
+    assert run() == (0, 1)

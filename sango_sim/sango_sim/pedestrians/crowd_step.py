@@ -12,7 +12,8 @@ kernel, tests/sim/crowd_reference.py).
 
 from __future__ import annotations
 
-import os
+import hashlib
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -127,7 +128,8 @@ def _stamp_with_callees(dispatcher: Any, *modules: ModuleType) -> None:
     own file: numba judges a cached function by its own source file's stamp, but a cached
     caller holds its callees' machine code, so an edit to kernels.py or rvo2.py alone would
     otherwise leave Crowd.step running the old kernels. The stamp saved with the cache and
-    compared on loading becomes (its own, each module's (mtime, size)). numba's cache object
+    compared on loading becomes (its own, each module's sha256): the contents, as numba's
+    own stamp is, so touching a file recompiles nothing. numba's cache object
     is not public API (numba is pinned, constraints.txt); if its layout is not the one this
     expects, caching is turned off for the dispatcher instead (compiled once per process)."""
     cache: Any = getattr(dispatcher, "_cache", None)
@@ -137,11 +139,8 @@ def _stamp_with_callees(dispatcher: Any, *modules: ModuleType) -> None:
         if hasattr(cache, "disable"):
             cache.disable()
         return
-    deps = []
-    for m in modules:
-        st = os.stat(m.__file__ or "")
-        deps.append((st.st_mtime, st.st_size))
-    cache_file._source_stamp = (stamp, tuple(deps))
+    deps = tuple(hashlib.sha256(Path(m.__file__ or "").read_bytes()).digest() for m in modules)
+    cache_file._source_stamp = (stamp, deps)
 
 
 _stamp_with_callees(crowd_step, kernels, rvo2)

@@ -76,7 +76,6 @@ class Crowd:
         """A substep's desired and new velocities, reused (no one keeps them)."""
         self.robot_radius_m = float(robot_radius_m)
         self._robot: tuple[tuple[float, float], tuple[float, float]] | None = None
-        self._model_cdf: list[float] | None = None
         if n == 0:
             self._orca = None
             return
@@ -165,16 +164,6 @@ class Crowd:
         self._next_all[2 * k + 1] = field.next_flat
         self._noisy_built[k] = True
 
-    def _cdf(self) -> list[float]:
-        """The models' cumulative distribution, built once: the first value above a uniform
-        double (kernels.place_people) is what ``rng.choice(3, p=weights / sum)`` draws."""
-        if self._model_cdf is None:
-            w = np.array([self.cfg.weight_astar, self.cfg.weight_sfm, self.cfg.weight_orca], float)
-            cdf = (w / w.sum()).cumsum()
-            cdf /= cdf[-1]
-            self._model_cdf = cdf.tolist()
-        return self._model_cdf
-
     def _place(self, keep_clear: list[NDArray[np.float64]], keep_m: float) -> None:
         cfg, rng, n = self.cfg, self.rng, self.n
         n_stand = round(n * cfg.standing_group_fraction)
@@ -200,6 +189,11 @@ class Crowd:
         size_of = np.array([s for s, _ in sizes], dtype=np.int64)
         stands = np.array([st for _, st in sizes], dtype=np.bool_)
         keep = np.array([(float(q[0]), float(q[1])) for q in keep_clear], dtype=float)
+        # The models' cumulative distribution: the first value above a uniform double is what
+        # rng.choice(3, p=weights / sum) draws.
+        w = np.array([cfg.weight_astar, cfg.weight_sfm, cfg.weight_orca], float)
+        cdf = (w / w.sum()).cumsum()
+        cdf /= cdf[-1]
         placed = kernels.place_people(
             rng,
             size_of,
@@ -214,7 +208,7 @@ class Crowd:
             float(g.resolution_m),
             rows,
             cols,
-            np.array(self._cdf(), dtype=float),
+            cdf,
             float(cfg.speed_min_mps),
             float(cfg.speed_max_mps),
             len(self.destinations),

@@ -4,8 +4,8 @@ velocities, social forces, ORCA and the move with the wall constraint.
 :meth:`Crowd.step <sango_sim.pedestrians.crowd.Crowd.step>` used to run each substep as five
 kernel calls with Python between them. Now one call runs the substeps and stops only where
 someone arrives at a destination: the new destinations and waypoint offsets are drawn in
-Python (handing numpy's generator to a numba function costs 8-14 us a call here, about what
-fusing the calls saves; docs/bench/crowd_step.py), then the call goes on from there. The
+Python (handing numpy's generator to a numba function costs about 50 times what an array
+does, about what fusing the calls saves; docs/bench/crowd_step.py), then the call goes on. The
 same people, bit for bit (tests/sim/test_sim_fastpath.py compares the trajectories with the
 step kernel by kernel, tests/sim/crowd_reference.py).
 """

@@ -8,8 +8,9 @@
 # round runs REV, then the checkout, one after the other, each
 #   sango train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000
 # OUTDIR gets each run's run.json and bc.json (before-R-*, after-R-*) and summary.txt: per run
-# the wall time, seconds before PPO (run.json's seconds_before_ppo) and its share, the warm
-# start's parts (bc.json), and the sha256 of the final model's policy.pth and
+# the wall time, seconds before PPO (run.json's seconds_before_ppo, from train()'s call) and
+# its share, the seconds from the command's launch to PPO's start (run.json's mtime) and their
+# share, the warm start's parts (bc.json), and the sha256 of the final model's policy.pth and
 # policy.optimizer.pth (the same at both commits when training is unchanged).
 set -euo pipefail
 REV="${1:?revision}"
@@ -43,9 +44,10 @@ for r in $(seq "$ROUNDS"); do
   run after "$r"
 done
 "$PY" - "$WORK" "$ROUNDS" "$(git rev-parse --short "$REV")" "$HEAD_REV" > "$OUT/summary.txt" <<'PYEOF'
-import hashlib, json, sys, zipfile
+import hashlib, json, os, sys, zipfile
 work, rounds, rev, head = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4]
-print("run, wall s, before PPO s (share), demonstrations s, cloning s, sha256[:16] of policy.pth, of policy.optimizer.pth")
+print("run, wall s, before PPO s (share), from launch to PPO s (share), demonstrations s, "
+      "waited for them s, cloning s, sha256[:16] of policy.pth, of policy.optimizer.pth")
 for r in range(1, rounds + 1):
     for side, name in (("before", rev), ("after", head)):
         d = f"{work}/{side}-{r}"
@@ -55,7 +57,11 @@ for r in range(1, rounds + 1):
         with zipfile.ZipFile(f"{d}/model.zip") as z:
             h = [hashlib.sha256(z.read(n)).hexdigest()[:16] for n in ("policy.pth", "policy.optimizer.pth")]
         wall = t1 - t0
+        # run.json is written as PPO starts: from the command's launch to then, imports included
+        launch = os.stat(f"{d}/run.json").st_mtime - t0
         print(f"{name} round {r}: {wall:.2f}, {pre:.2f} ({pre / wall:.1%}), "
-              f"{bc['demonstrations']:.2f}, {bc['cloning_and_dagger']:.2f}, {h[0]}, {h[1]}")
+              f"{launch:.2f} ({launch / wall:.1%}), {bc['demonstrations']:.2f}, "
+              f"{bc['waited_for_demonstrations']:.2f}, {bc['cloning_and_dagger']:.2f}, "
+              f"{h[0]}, {h[1]}")
 PYEOF
 cat "$OUT/summary.txt"

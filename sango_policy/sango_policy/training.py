@@ -221,6 +221,20 @@ def _restore_normalizer(path: Path, vn: Any) -> bool:
     return True
 
 
+def process_age_s() -> float | None:
+    """Seconds since this process started (Linux: ``/proc/self/stat``'s start time against
+    the boot clock, to the kernel's clock tick, 10 ms), or None where that is not available.
+    run.json records it at PPO's start beside ``seconds_before_ppo`` (from :func:`train`'s
+    call): the difference is the interpreter's start and the imports before it."""
+    try:
+        with open("/proc/self/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        started = int(fields[19]) / os.sysconf("SC_CLK_TCK")  # field 22: starttime
+        return time.clock_gettime(time.CLOCK_BOOTTIME) - started
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
 def make_vec_env(
     scenarios: tuple[str, ...],
     grouping: bool,
@@ -310,13 +324,7 @@ def train(
     ``cfg.normalize_reward``, the checkpoints and the final model also record the reward
     normaliser's state (:data:`NORMALIZER_ENTRY`), which a resumed run restores. Checkpoints are
     loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    from .agents.ppo import configure_torch
-
     t_start = time.perf_counter()
-    configure_torch()
     cfg = cfg or TrainConfig()
     out.mkdir(parents=True, exist_ok=True)
     if resume is not None and (resume / "run.json").is_file():
@@ -355,7 +363,15 @@ def train(
             observation=obs_cfg,
             processes=cfg.env_processes,
         )
+    # torch and SB3 are imported only now, after the demonstration processes forked: their
+    # ~2 s of imports overlap the demonstrations, and the forked processes do not carry them.
     try:
+        from stable_baselines3.common.callbacks import BaseCallback
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from .agents.ppo import configure_torch
+
+        configure_torch()
         venv = make_vec_env(
             scenarios,
             grouping,
@@ -462,6 +478,7 @@ def train(
         "sim": sim_overrides or {},
         "observation": asdict(obs_cfg),
         "seconds_before_ppo": time.perf_counter() - t_start,
+        "process_seconds_before_ppo": process_age_s(),
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2))
 

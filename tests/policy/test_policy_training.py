@@ -38,6 +38,26 @@ def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -
             logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])
     assert len(logs[0]) > 5
     assert logs[0] == logs[1]
+    import json
+
+    meta = json.loads((tmp_path / "p2" / "run.json").read_text())
+    # From the process's start (this test session's) and from train()'s call to PPO's start.
+    assert meta["process_seconds_before_ppo"] > meta["seconds_before_ppo"] > 0
+
+
+def test_process_age_counts_from_the_process_start() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import time; time.sleep(0.6); from sango_policy.training import process_age_s; "
+        "print(process_age_s())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    age = float(out.stdout)
+    # Slept 0.6 s before the import, then imported: the age is at least that (to the clock's
+    # 10 ms tick) and not an uptime or a Unix time.
+    assert 0.59 <= age < 60
 
 
 def test_dagger_rounds_add_labelled_student_states(tmp_path) -> None:

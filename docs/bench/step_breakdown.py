@@ -37,8 +37,8 @@ ROWS = [
     ("episode start (reset)", SangoEnv, "begin"),
     ("  simulator reset", Simulator, "reset"),
     ("group tracker", GroupTracker, "update"),
-    ("observation input", world.SangoWorld, "observation_input"),
     ("observation (all envs, one call)", vec_env.SangoVecEnv, "_observe"),
+    ("  its compiled call", world, "observe_packed"),
     ("reward", world.SangoWorld, "_step_reward"),
     ("metrics", EpisodeStats, "add"),
 ]

@@ -1,7 +1,11 @@
 """The observation builder shared by the Gymnasium env and the ROS policy node.
 
-Both call :func:`build_observation` on an :class:`ObservationInput`, so what the policy sees in
-training and on the robot is the same function of the same state (no train/deploy skew).
+Both reach the same compiled builder (:func:`observe_packed`), so what the policy sees in
+training and on the robot is the same function of the same state (no train/deploy skew): the
+ROS node through :func:`build_observation` on an :class:`ObservationInput`, the simulator's
+worlds (the envs, evaluation, the demonstrations) packed straight from their state by
+:func:`sango_policy.world.world_observation_rows`, whose rows tests hold equal, bit for bit,
+to those of the :class:`ObservationInput` route.
 """
 
 from __future__ import annotations
@@ -312,6 +316,11 @@ def _group_features(
     return out
 
 
+def _row_width(cfg: ObservationConfig, grouping: bool) -> int:
+    """Columns of :func:`observation_rows`' rows."""
+    return max(b for _, b in observation_layout(cfg, grouping).values())
+
+
 @functools.lru_cache(maxsize=64)
 def observation_layout(cfg: ObservationConfig, grouping: bool) -> dict[str, tuple[int, int]]:
     """Each entry's (start, stop) columns in the rows :func:`build_observations` fills, in
@@ -488,16 +497,43 @@ def observation_rows(
             if grouping or cfg.move_features
             else _NO_VIEWS
         )
-    layout = observation_layout(cfg, grouping)
-    out = np.empty((n, max(b for _, b in layout.values())), dtype=np.float32)
+    return observe_packed(
+        states, _ragged(scans), _ragged(statics), _ragged(pxy), _ragged(pv), _ragged(views), cfg,
+        grouping,
+    )  # fmt: skip
+
+
+_Ragged = tuple[NDArray[np.float64], NDArray[np.int64]]
+"""Rows of many states stacked, and each state's row offsets (:func:`_ragged`)."""
+
+
+def observe_packed(
+    states: NDArray[np.float64],
+    scans: _Ragged,
+    statics: _Ragged,
+    people_xy: _Ragged,
+    people_vel: _Ragged,
+    views: _Ragged,
+    cfg: ObservationConfig,
+    grouping: bool,
+) -> NDArray[np.float32]:
+    """:func:`observation_rows` of inputs already packed as its compiled call reads them:
+    ``states`` (n, 13) (columns in :func:`_observe_batch`), and per state its scan, static
+    scan, people in view (positions, velocities) and group views (centroid x, y, radius,
+    size, nearest member), each stacked over the states (float64, C order) with its offsets.
+    The simulator's worlds are packed straight from their state
+    (:func:`sango_policy.world.world_observation_rows`), without an :class:`ObservationInput`
+    each, and are observed by this same call."""
+    width = _row_width(cfg, grouping)
+    out = np.empty((states.shape[0], width), dtype=np.float32)
     _observe_batch(
         out,
         states,
-        *_ragged(scans),
-        *_ragged(statics),
-        *_ragged(pxy),
-        *_ragged(pv),
-        *_ragged(views),
+        *scans,
+        *statics,
+        *people_xy,
+        *people_vel,
+        *views,
         KING_DELTAS,
         float(cfg.range_m),
         float(cfg.view_range_m),

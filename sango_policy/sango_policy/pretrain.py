@@ -20,8 +20,8 @@ from numpy.typing import NDArray
 
 from .agents.baselines import WaypointAgent
 from .errors import PolicyError
-from .observation import ObservationConfig, build_observations
-from .world import SangoWorld, WorldConfig
+from .observation import ObservationConfig, observation_layout
+from .world import SangoWorld, WorldConfig, world_observation_rows
 
 
 @dataclass
@@ -39,7 +39,7 @@ class _Episode:
 
 class _Demonstrator:
     """Runs demonstration episodes, ``lockstep`` at a time on their own worlds, observed
-    together by one compiled call (``build_observations``)."""
+    together by one compiled call (``world_observation_rows``)."""
 
     def __init__(
         self,
@@ -100,6 +100,7 @@ class _Demonstrator:
         queued = 0  # rows the drawn episodes hold or are sure to hold (each step adds one)
         first = kept = 0  # episodes[:first] are finished and hold ``kept`` rows
         more = True
+        layout = observation_layout(self.wcfg.observation, self.grouping)
         while True:
             while more and len(running) < lockstep and queued < n_steps:
                 spec = next(specs, None)
@@ -113,13 +114,11 @@ class _Demonstrator:
                     queued += 1
             if not running:
                 break
-            obs = build_observations(
-                [e.world.observation_input() for e in running],
-                self.wcfg.observation,
-                self.grouping,
+            rows = world_observation_rows(
+                [e.world for e in running], self.wcfg.observation, self.grouping
             )
             for j, ep in enumerate(running):
-                o = {key: v[j] for key, v in obs.items()}
+                o = {key: rows[j, a:b] for key, (a, b) in layout.items()}
                 a = ep.agent.act(ep.world, o) if ep.script is None else ep.script[len(ep.actions)]
                 ep.obs.append(o)
                 ep.actions.append(a)

@@ -2,7 +2,7 @@
 
 :class:`SangoVecEnv` steps n SANGO envs in one process as SB3's ``DummyVecEnv`` over
 ``Monitor``-wrapped envs would (same observations, rewards, dones and infos), but observes all
-of them with one compiled call (:func:`~sango_policy.observation.build_observations`) and
+of them with one compiled call (:func:`~sango_policy.world.world_observation_rows`) and
 without per-env buffer copies.
 
 :class:`ShardedVecEnv` spreads envs over processes.
@@ -381,10 +381,10 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         episode that was not started ahead, 0 otherwise (:class:`_StepChannel`)."""
 
     def _observe(self, idx: Sequence[int]) -> ObservationRows:
-        from .observation import observation_rows
+        from .world import world_observation_rows
 
-        rows = observation_rows(
-            [self.envs[i].world.observation_input() for i in idx], self._obs_cfg, self._grouping
+        rows = world_observation_rows(
+            [self.envs[i].world for i in idx], self._obs_cfg, self._grouping
         )
         return ObservationRows(rows, self.layout)
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +26,8 @@ from .observation import (
     GroupView,
     ObservationConfig,
     ObservationInput,
-    build_observation,
+    observation_layout,
+    observe_packed,
 )
 from .reward import RewardConfig, RewardTerms, compute_reward
 
@@ -40,6 +42,16 @@ class WorldConfig:
     grouping_cfg: GroupingConfig = field(default_factory=GroupingConfig)
 
 
+def _nearest_members(
+    vis: list[Group], people_xy: NDArray[np.float64], ax: float, ay: float
+) -> list[float]:
+    """Each group's nearest member distance from (ax, ay): the first smallest of its members'
+    distances, as min over them in member order picks it."""
+    d = person_distances(people_xy, ax, ay).tolist()
+    inf = math.inf
+    return [min(map(d.__getitem__, g.members), default=inf) for g in vis]
+
+
 def group_views(
     groups: list[Group], people_xy: NDArray[np.float64], agent_xy: NDArray[np.float64]
 ) -> list[GroupView]:
@@ -49,18 +61,12 @@ def group_views(
         return []
     if people_xy.dtype == np.float64 and people_xy.ndim == 2 and agent_xy.shape == (2,):
         # One compiled distance computation over every person (a few dozen: cheaper than
-        # gathering the members first), then each group's nearest member: the first
-        # smallest of its members' distances, as min over them in member order picks it.
+        # gathering the members first), then each group's nearest member.
         ax, ay = agent_xy.astype(np.float64, copy=False).tolist()
-        d = person_distances(np.ascontiguousarray(people_xy), ax, ay).tolist()
+        near = _nearest_members(vis, np.ascontiguousarray(people_xy), ax, ay)
         return [
-            GroupView(
-                g.centroid,
-                g.radius_m,
-                len(g.members),
-                min(map(d.__getitem__, g.members), default=math.inf),
-            )
-            for g in vis
+            GroupView(g.centroid, g.radius_m, len(g.members), m)
+            for g, m in zip(vis, near, strict=True)
         ]
     # Other dtypes: numpy's promotion rules decide the arithmetic.
     sizes = [len(g.members) for g in vis]
@@ -96,6 +102,73 @@ def observation_input(
         step_m=sim.config.agent.step_cells * sim.grid.resolution_m,
         dt_s=sim.config.dt_s,
         agent_vel=sim.agent_vel,
+    )
+
+
+_NO_VIEWS = np.zeros((0, 5))
+
+
+def _view_rows(sim: Simulator, groups: list[Group]) -> NDArray[np.float64]:
+    """:func:`group_views` of the visible ``groups`` as the observation's (k, 5) rows
+    (centroid x, y, radius, size, nearest member distance), the same numbers."""
+    vis = [g for g in groups if g.visible]
+    if not vis:
+        return _NO_VIEWS
+    ax, ay = sim.agent_xy.tolist()
+    near = _nearest_members(vis, sim.crowd.pos, ax, ay)
+    rows = [(*g.centroid, g.radius_m, len(g.members), m) for g, m in zip(vis, near, strict=True)]
+    return np.array(rows, dtype=np.float64)
+
+
+def _stacked(parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The ``parts`` stacked and their row offsets; a simulator's arrays are float64 rows in
+    C order already, so nothing is converted (``np.concatenate`` keeps both)."""
+    flat = parts[0] if len(parts) == 1 else np.concatenate(parts)
+    return flat, np.array([0, *itertools.accumulate(map(len, parts))], dtype=np.int64)
+
+
+def world_observation_rows(
+    worlds: Sequence[EpisodeMeter], cfg: ObservationConfig, grouping: bool
+) -> NDArray[np.float32]:
+    """The observation rows of the worlds' current states, one per world: the rows
+    :func:`~sango_policy.observation.observation_rows` builds from each world's
+    :func:`observation_input`, bit for bit (tests compare them), packed straight from the
+    simulators for the one compiled call (:func:`~sango_policy.observation.observe_packed`).
+    What the generic route checks holds by construction here: a simulator's scans have
+    beams, and its config has a positive step and time step."""
+    lookahead = cfg.waypoint_lookahead_m
+    states, scans, statics, pxy, pv, views = [], [], [], [], [], []
+    for w in worlds:
+        s = w.sim
+        grid = s.grid
+        states.append(
+            [
+                *s.agent_xy.tolist(),
+                *s.goal_xy.tolist(),
+                *s.waypoint(lookahead).tolist(),
+                grid.width_m,
+                grid.height_m,
+                0.0,
+                s.config.agent.step_cells * grid.resolution_m,
+                s.config.dt_s,
+                *s.agent_vel.tolist(),
+            ]
+        )
+        scans.append(s.last_scan)
+        statics.append(s.last_static_scan)
+        view = s.last_info.in_view
+        pxy.append(s.crowd.pos[view])
+        pv.append(s.crowd.vel[view])
+        views.append(_view_rows(s, w.groups) if grouping or cfg.move_features else _NO_VIEWS)
+    return observe_packed(
+        np.array(states, dtype=np.float64),
+        _stacked(scans),
+        _stacked(statics),
+        _stacked(pxy),
+        _stacked(pv),
+        _stacked(views),
+        cfg,
+        grouping,
     )
 
 
@@ -231,7 +304,10 @@ class SangoWorld(EpisodeMeter):
         return observation_input(self.sim, self.groups, self.cfg.observation.waypoint_lookahead_m)
 
     def observe(self) -> dict[str, NDArray[np.float32]]:
-        return build_observation(self.observation_input(), self.cfg.observation, self.cfg.grouping)
+        """The observation of the current state (:func:`world_observation_rows`' row)."""
+        cfg, grouping = self.cfg.observation, self.cfg.grouping
+        row = world_observation_rows((self,), cfg, grouping)[0]
+        return {k: row[a:b] for k, (a, b) in observation_layout(cfg, grouping).items()}
 
     def reward_terms(
         self,

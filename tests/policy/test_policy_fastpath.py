@@ -25,9 +25,9 @@ from sango_policy.metrics import (
     step_geometry,
     time_to_collision,
 )
-from sango_policy.observation import GroupView
+from sango_policy.observation import GroupView, ObservationConfig, observation_rows
 from sango_policy.reward import RewardConfig, RewardTerms, compute_reward, reward_preset
-from sango_policy.world import SangoWorld, WorldConfig, group_views
+from sango_policy.world import SangoWorld, WorldConfig, group_views, world_observation_rows
 from sango_sim.scenarios import get_scenario
 
 
@@ -324,3 +324,40 @@ def test_world_step_reward_and_metrics_match_the_numpy_path(grouping: bool) -> N
         )
         ref.outcome = world.stats.outcome
         assert _stats_same(world.stats, ref)
+
+
+_OBS_CASES = [
+    ("env-1", True, ObservationConfig()),
+    ("env-2", True, ObservationConfig(move_features=True)),
+    ("env-3", False, ObservationConfig()),
+    ("env-2", False, ObservationConfig(relative_velocity=False, move_features=True)),
+    ("cog-complex", True, ObservationConfig(k_people=3, k_groups=1, scan_bins=36)),
+    ("cog-simple", True, ObservationConfig(relative_velocity=False)),
+]
+
+
+@pytest.mark.parametrize(("scenario", "grouping", "obs_cfg"), _OBS_CASES)
+def test_world_observation_rows_match_the_observation_input_route(
+    scenario: str, grouping: bool, obs_cfg: ObservationConfig
+) -> None:
+    """The rows packed straight from the simulators against the generic route (an
+    ObservationInput per world, as the ROS node builds it): the same bits, one world at a
+    time and three at once, right after a reset (no velocity yet) and along episodes."""
+    cfg = WorldConfig(grouping=grouping, observation=obs_cfg)
+    worlds = [SangoWorld(get_scenario(scenario).config, cfg, seed=s) for s in (1, 2, 3)]
+    rng = np.random.default_rng(7)
+    grouped = 0
+    for k in range(90):
+        want = observation_rows([w.observation_input() for w in worlds], obs_cfg, grouping)
+        got = world_observation_rows(worlds, obs_cfg, grouping)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert got.tobytes() == want.tobytes()
+        for e, w in enumerate(worlds):
+            one = w.observe()
+            assert np.concatenate(list(one.values())).tobytes() == want[e].tobytes()
+        grouped += sum(g.visible for w in worlds for g in w.groups)
+        for w in worlds:
+            info, _ = w.step(int(rng.integers(9)))
+            if info.reached_goal or info.timeout or k % 31 == 30:
+                w.begin(int(rng.integers(1000)))
+    assert grouped > 0

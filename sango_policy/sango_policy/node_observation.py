@@ -1,7 +1,8 @@
 """The policy node's observation input, from decoded topics (plain arrays, no rclpy).
 
-The Gymnasium env builds an :class:`ObservationInput` from a Simulator
-(``sango_policy.world.observation_input``); the policy node builds the same from ``map``,
+``sango_policy.world.observation_input`` builds an :class:`ObservationInput` from a Simulator
+(the env packs the same state for the same compiled builder directly, tested bit for bit
+against it: ``world_observation_rows``); the policy node builds the same from ``map``,
 ``goal_pose``, ``odom``, ``scan``, ``obstacles`` and ``groups`` here, computing what the
 topics do not carry exactly as the simulator does: the static-only scan (the same ray
 caster on the same grid), the waypoint along the static shortest path (the same

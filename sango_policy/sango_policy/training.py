@@ -387,100 +387,98 @@ def train(
         if demos is not None:
             demos.close()
         raise
-    if cfg.normalize_reward:
-        venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
-    ckpt = out / "checkpoint.zip"
-    start_from = None
-    if resume is not None:
-        cand = resume / "checkpoint.zip"
-        if not cand.is_file():
-            raise PolicyError(f"{cand}: no checkpoint to resume from")
-        start_from = cand
-    normalizer = venv if cfg.normalize_reward else None
-    if start_from is not None:
-        from .agents.ppo import load_ppo
+    try:  # until PPO starts: a failure closes the env processes and the demonstrations
+        if cfg.normalize_reward:
+            venv = VecNormalize(venv, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+        ckpt = out / "checkpoint.zip"
+        start_from = None
+        if resume is not None:
+            cand = resume / "checkpoint.zip"
+            if not cand.is_file():
+                raise PolicyError(f"{cand}: no checkpoint to resume from")
+            start_from = cand
+        normalizer = venv if cfg.normalize_reward else None
+        if start_from is not None:
+            from .agents.ppo import load_ppo
 
-        try:
             model = load_ppo(start_from, env=venv)  # never unpickles anything from the file
             restored = normalizer is None or _restore_normalizer(start_from, normalizer)
-        except BaseException:
-            venv.close()  # its env processes
-            raise
-        if not restored:
-            warnings.warn(
-                f"{start_from}: no reward-normaliser state recorded (a checkpoint from before "
-                "it was); the resumed run starts its reward scaling afresh",
-                stacklevel=2,
-            )
-        model.tensorboard_log = str(out / "tb")
-    else:
-        try:
+            if not restored:
+                warnings.warn(
+                    f"{start_from}: no reward-normaliser state recorded (a checkpoint from before "
+                    "it was); the resumed run starts its reward scaling afresh",
+                    stacklevel=2,
+                )
+            model.tensorboard_log = str(out / "tb")
+        else:
             model = make_ppo(venv, cfg, seed, tensorboard_log=str(out / "tb"))
-        except BaseException:
-            venv.close()
-            if demos is not None:
-                demos.close()
-            raise
-    every = cfg.checkpoint_every
-    if demos is not None:
-        from .pretrain import behaviour_clone, collect_demos
+        every = cfg.checkpoint_every
+        if demos is not None:
+            from .pretrain import behaviour_clone, collect_demos
 
-        t_wait = time.perf_counter()
-        demo_obs, demo_act = demos.result()
-        t_clone = time.perf_counter()
-        collect_s, waited_s = t_clone - (demos.started or t_wait), t_clone - t_wait
-        acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
-        for i in range(cfg.bc_dagger_iters):
-            more_obs, more_act = collect_demos(
-                scenarios,
-                grouping,
-                cfg.bc_demo_steps,
-                seed + 1 + i,
-                sim_overrides,
-                demonstrator=cfg.bc_demonstrator,
-                step_cost=cfg.bc_step_cost,
-                student=model.policy,
-                observation=obs_cfg,
-                processes=cfg.env_processes,
+            t_wait = time.perf_counter()
+            demo_obs, demo_act = demos.result()
+            t_clone = time.perf_counter()
+            collect_s, waited_s = t_clone - (demos.started or t_wait), t_clone - t_wait
+            acc = [behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)]
+            for i in range(cfg.bc_dagger_iters):
+                more_obs, more_act = collect_demos(
+                    scenarios,
+                    grouping,
+                    cfg.bc_demo_steps,
+                    seed + 1 + i,
+                    sim_overrides,
+                    demonstrator=cfg.bc_demonstrator,
+                    step_cost=cfg.bc_step_cost,
+                    student=model.policy,
+                    observation=obs_cfg,
+                    processes=cfg.env_processes,
+                )
+                demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
+                demo_act = np.concatenate([demo_act, more_act])
+                acc.append(
+                    behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed)
+                )
+            clone_s = time.perf_counter() - t_clone
+            (out / "bc.json").write_text(
+                json.dumps(
+                    {
+                        "demonstrator": cfg.bc_demonstrator,
+                        "demo_steps": len(demo_act),
+                        "epochs": cfg.bc_epochs,
+                        "dagger_iters": cfg.bc_dagger_iters,
+                        "accuracy": acc[-1],
+                        "accuracy_per_round": acc,
+                        "seconds": {
+                            # from their start (with env_processes > 1 while the envs and the
+                            # model were built) to the last pair; how much of it training waited
+                            "demonstrations": collect_s,
+                            "waited_for_demonstrations": waited_s,
+                            "cloning_and_dagger": clone_s,
+                        },
+                    }
+                )
             )
-            demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
-            demo_act = np.concatenate([demo_act, more_act])
-            acc.append(behaviour_clone(model, demo_obs, demo_act, epochs=cfg.bc_epochs, seed=seed))
-        clone_s = time.perf_counter() - t_clone
-        (out / "bc.json").write_text(
-            json.dumps(
-                {
-                    "demonstrator": cfg.bc_demonstrator,
-                    "demo_steps": len(demo_act),
-                    "epochs": cfg.bc_epochs,
-                    "dagger_iters": cfg.bc_dagger_iters,
-                    "accuracy": acc[-1],
-                    "accuracy_per_round": acc,
-                    "seconds": {
-                        # from their start (with env_processes > 1 while the envs and the
-                        # model were built) to the last pair; how much of it training waited
-                        "demonstrations": collect_s,
-                        "waited_for_demonstrations": waited_s,
-                        "cloning_and_dagger": clone_s,
-                    },
-                }
-            )
-        )
-        _atomic_save(model, out / "bc_model.zip", obs_cfg)  # the warm-start policy, before PPO
-    log = _EpisodeLogger(out / "episodes.csv")
-    meta = {
-        "scenarios": list(scenarios),
-        "grouping": grouping,
-        "seed": seed,
-        "steps": steps,
-        "train": asdict(cfg),
-        "reward": asdict(reward),
-        "sim": sim_overrides or {},
-        "observation": asdict(obs_cfg),
-        "seconds_before_ppo": time.perf_counter() - t_start,
-        "process_seconds_before_ppo": process_age_s(),
-    }
-    (out / "run.json").write_text(json.dumps(meta, indent=2))
+            _atomic_save(model, out / "bc_model.zip", obs_cfg)  # the warm-start policy, before PPO
+        meta = {
+            "scenarios": list(scenarios),
+            "grouping": grouping,
+            "seed": seed,
+            "steps": steps,
+            "train": asdict(cfg),
+            "reward": asdict(reward),
+            "sim": sim_overrides or {},
+            "observation": asdict(obs_cfg),
+            "seconds_before_ppo": time.perf_counter() - t_start,
+            "process_seconds_before_ppo": process_age_s(),
+        }
+        (out / "run.json").write_text(json.dumps(meta, indent=2))
+        log = _EpisodeLogger(out / "episodes.csv")
+    except BaseException:
+        venv.close()
+        if demos is not None:
+            demos.close()
+        raise
 
     class LogAndCheckpointCallback(BaseCallback):
         def _on_step(self) -> bool:

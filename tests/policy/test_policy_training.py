@@ -3,6 +3,8 @@
 import csv
 from pathlib import Path
 
+import pytest
+
 from sango_policy.training import TrainConfig, train
 from sango_tools.plots import make_plots
 
@@ -45,6 +47,27 @@ def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -
     assert meta["process_seconds_before_ppo"] > meta["seconds_before_ppo"] > 0
 
 
+@pytest.mark.parametrize("fails", ["make_ppo", "behaviour_clone"])
+def test_a_failure_before_ppo_leaves_no_process_behind(tmp_path, monkeypatch, fails) -> None:
+    """Training forks its demonstration processes first, then its env processes: a failure
+    while the model is built or cloned ends them all."""
+    import multiprocessing
+
+    import sango_policy.pretrain
+    import sango_policy.training
+
+    def broken(*_a, **_k):
+        raise RuntimeError(f"{fails} broke")
+
+    owner = sango_policy.training if fails == "make_ppo" else sango_policy.pretrain
+    monkeypatch.setattr(owner, fails, broken)
+    cfg = _tiny(env_processes=2, bc_demo_steps=200)
+    with pytest.raises(RuntimeError, match=f"{fails} broke"):
+        train(("cog-simple",), True, 128, 0, tmp_path / "r", cfg, progress=False)
+    assert multiprocessing.active_children() == []
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads Linux's /proc")
 def test_process_age_counts_from_the_process_start() -> None:
     import subprocess
     import sys

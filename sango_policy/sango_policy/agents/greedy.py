@@ -2,7 +2,8 @@
 
 One algorithm under one name: :class:`GreedyAgent` (evaluation, rendering, ``--policy
 greedy``) and the policy node's ``policy:=greedy`` fallback both call :func:`greedy_move` on
-the same :class:`ObservationInput` the observation is built from.
+an :class:`ObservationInput` (``sango_policy.world.observation_input`` in evaluation, the
+topics' in the node), the state the observation is built from.
 """
 
 from __future__ import annotations

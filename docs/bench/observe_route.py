@@ -8,7 +8,9 @@ Usage: .venv/bin/python docs/bench/observe_route.py [STEPS] [--policy MODEL]
 Steps one process's envs (train.n_envs SANGO envs of the training mix in a SangoVecEnv) under
 the model (default: the shipped mosang-eval-grouping.zip, with its observation), and after
 each step observes all of them by both routes, in alternating order, checking the rows are
-equal. Prints the median microseconds per env of each route and their ratio.
+equal; each route computes the robot's waypoint afresh (the simulator keeps it for the step,
+and the env's own observation has already asked for it). Prints the median microseconds per
+env of each route and their ratio.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ def main() -> int:
         order = ("input", "packed") if k % 2 else ("packed", "input")
         rows = {}
         for route in order:
+            for w in worlds:  # each route finds the robot's waypoint (cached per step) anew
+                w.sim._waypoint = None
             t0 = time.perf_counter()
             if route == "input":
                 inputs = [w.observation_input() for w in worlds]

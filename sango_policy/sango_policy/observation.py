@@ -316,11 +316,6 @@ def _group_features(
     return out
 
 
-def _row_width(cfg: ObservationConfig, grouping: bool) -> int:
-    """Columns of :func:`observation_rows`' rows."""
-    return max(b for _, b in observation_layout(cfg, grouping).values())
-
-
 @functools.lru_cache(maxsize=64)
 def observation_layout(cfg: ObservationConfig, grouping: bool) -> dict[str, tuple[int, int]]:
     """Each entry's (start, stop) columns in the rows :func:`build_observations` fills, in
@@ -435,10 +430,11 @@ def _observe_batch(
             )
 
 
-_NO_VIEWS = np.zeros((0, 5))
+NO_VIEWS = np.zeros((0, 5))
+"""The group views of a state without any (or of an observation that reads none)."""
 
 
-def _ragged(parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+def ragged(parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """The ``parts`` (float64 arrays of equal trailing shape) stacked, and each one's row
     offsets."""
     off = np.zeros(len(parts) + 1, dtype=np.int64)
@@ -495,16 +491,16 @@ def observation_rows(
                 dtype=float,
             ).reshape(-1, 5)
             if grouping or cfg.move_features
-            else _NO_VIEWS
+            else NO_VIEWS
         )
     return observe_packed(
-        states, _ragged(scans), _ragged(statics), _ragged(pxy), _ragged(pv), _ragged(views), cfg,
+        states, ragged(scans), ragged(statics), ragged(pxy), ragged(pv), ragged(views), cfg,
         grouping,
     )  # fmt: skip
 
 
 _Ragged = tuple[NDArray[np.float64], NDArray[np.int64]]
-"""Rows of many states stacked, and each state's row offsets (:func:`_ragged`)."""
+"""Rows of many states stacked, and each state's row offsets (:func:`ragged`)."""
 
 
 def observe_packed(
@@ -524,7 +520,7 @@ def observe_packed(
     The simulator's worlds are packed straight from their state
     (:func:`sango_policy.world.world_observation_rows`), without an :class:`ObservationInput`
     each, and are observed by this same call."""
-    width = _row_width(cfg, grouping)
+    width = max(b for _, b in observation_layout(cfg, grouping).values())
     out = np.empty((states.shape[0], width), dtype=np.float32)
     _observe_batch(
         out,

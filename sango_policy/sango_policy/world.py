@@ -23,11 +23,13 @@ from sango_sim.simulator import Simulator, StepInfo
 
 from .metrics import EpisodeStats, person_distances, step_geometry
 from .observation import (
+    NO_VIEWS,
     GroupView,
     ObservationConfig,
     ObservationInput,
     observation_layout,
     observe_packed,
+    ragged,
 )
 from .reward import RewardConfig, RewardTerms, compute_reward
 
@@ -105,26 +107,16 @@ def observation_input(
     )
 
 
-_NO_VIEWS = np.zeros((0, 5))
-
-
 def _view_rows(sim: Simulator, groups: list[Group]) -> NDArray[np.float64]:
     """:func:`group_views` of the visible ``groups`` as the observation's (k, 5) rows
     (centroid x, y, radius, size, nearest member distance), the same numbers."""
     vis = [g for g in groups if g.visible]
     if not vis:
-        return _NO_VIEWS
+        return NO_VIEWS
     ax, ay = sim.agent_xy.tolist()
     near = _nearest_members(vis, sim.crowd.pos, ax, ay)
     rows = [(*g.centroid, g.radius_m, len(g.members), m) for g, m in zip(vis, near, strict=True)]
     return np.array(rows, dtype=np.float64)
-
-
-def _stacked(parts: list[NDArray[np.float64]]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The ``parts`` stacked and their row offsets; a simulator's arrays are float64 rows in
-    C order already, so nothing is converted (``np.concatenate`` keeps both)."""
-    flat = parts[0] if len(parts) == 1 else np.concatenate(parts)
-    return flat, np.array([0, *itertools.accumulate(map(len, parts))], dtype=np.int64)
 
 
 def world_observation_rows(
@@ -159,14 +151,14 @@ def world_observation_rows(
         view = s.last_info.in_view
         pxy.append(s.crowd.pos[view])
         pv.append(s.crowd.vel[view])
-        views.append(_view_rows(s, w.groups) if grouping or cfg.move_features else _NO_VIEWS)
+        views.append(_view_rows(s, w.groups) if grouping or cfg.move_features else NO_VIEWS)
     return observe_packed(
         np.array(states, dtype=np.float64),
-        _stacked(scans),
-        _stacked(statics),
-        _stacked(pxy),
-        _stacked(pv),
-        _stacked(views),
+        ragged(scans),
+        ragged(statics),
+        ragged(pxy),
+        ragged(pv),
+        ragged(views),
         cfg,
         grouping,
     )

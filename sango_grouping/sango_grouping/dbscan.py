@@ -47,7 +47,7 @@ def dbscan_checked(
     if n == 0:
         return np.empty(0, np.int64), np.empty(0, np.bool_)
     if n <= DENSE_MAX_N:
-        return _dense_dbscan(np.ascontiguousarray(pts), float(eps), int(min_samples))
+        return dense_dbscan(np.ascontiguousarray(pts), float(eps), int(min_samples))
     # Neighbour pairs in both directions.
     src, dst, n_neighbours = _tree_neighbour_pairs(pts, float(eps))
     core = n_neighbours >= min_samples
@@ -94,7 +94,7 @@ def _check_inputs(points: ArrayLike, eps: float, min_samples: int) -> NDArray[np
 
 
 @njit(cache=True, nogil=True)
-def _dense_dbscan(
+def dense_dbscan(
     pts: NDArray[np.float64], eps: float, min_samples: int
 ) -> tuple[Labels, CoreMask]:
     """Small n: all pairwise distances, then clusters grown from core points in index order.
@@ -252,7 +252,7 @@ def _near_dense_dbscan(
     out[3] = 0
     if m == 0:
         return out
-    labels, core = _dense_dbscan(features, eps, min_samples)
+    labels, core = dense_dbscan(features, eps, min_samples)
     n_clusters = 0
     for j in range(m):
         out[4 + j] = rows[j]

@@ -10,15 +10,19 @@ zones, x2) plus a cost per step. The deployable planner is
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, types
+from numba.extending import intrinsic
 from numpy.typing import NDArray
 
 from sango_grouping import GroupingConfig
-from sango_grouping.dbscan import dbscan
+from sango_grouping.dbscan import DENSE_MAX_N, dbscan, dense_dbscan
 from sango_grouping.groups import distances_to_hull, groups_from_labels
+from sango_grouping.kernels import cluster_geometry
 from sango_sim.actions import KING_MOVES, STAY
 from sango_sim.simulator import Simulator
 from sango_sim.worlds.grid import FREE
@@ -235,6 +239,44 @@ def search(
             best, best_t, best_node = float(total[k]), last, k
     if best_t < 0:
         return float("inf"), ()
+    return best, _backtrack(lat, parent, best_t, best_node, start)
+
+
+def search_compiled(
+    lat: Lattice,
+    start: int,
+    people: NDArray[np.float64],
+    step_cost: float,
+    grouping: GroupingConfig | None,
+    before: NDArray[np.float64],
+    terminal: NDArray[np.float64] | None,
+) -> tuple[float, tuple[int, ...]] | None:
+    """:func:`search` in one compiled call, for the people's predicted positions known up
+    front (``people``: (horizon, n, 2), after each step) and the zones' clusters as
+    :class:`GroupZones` finds them (``grouping``; None: no group zones), with ``before``
+    their positions now (the group zones' first step is taken there, as the predictive agent
+    does). The same cost and moves as :func:`search`, bit for bit (tests/policy compare them);
+    None when it cannot take them: with group zones and more people than DBSCAN's dense pass
+    handles (:func:`sango_grouping.dbscan.dbscan` clusters larger inputs with a k-d tree)."""
+    if grouping is not None and people.shape[1] > DENSE_MAX_N:
+        return None
+    groups = grouping is not None
+    eps = grouping.eps_m if grouping is not None else 1.0
+    min_samples = grouping.min_samples if grouping is not None else 1
+    term = terminal if terminal is not None else np.zeros(0)
+    best, best_t, best_node, parent = _search_kernel(
+        lat.nodes, lat.source, lat.at_goal, start, np.ascontiguousarray(people, dtype=float),
+        float(step_cost), groups, float(eps), int(min_samples),
+        np.ascontiguousarray(before, dtype=float), term, terminal is not None,
+    )  # fmt: skip
+    if best_t < 0:
+        return float("inf"), ()
+    return best, _backtrack(lat, parent, best_t, best_node, start)
+
+
+def _backtrack(
+    lat: Lattice, parent: NDArray[np.int8], best_t: int, best_node: int, start: int
+) -> tuple[int, ...]:
     actions = []
     node = best_node
     for t in range(best_t, -1, -1):
@@ -243,4 +285,264 @@ def search(
         node = int(lat.source[m, node])
     if node != start:
         raise AssertionError("clairvoyant plan: backtracking did not end at the start")
-    return best, tuple(reversed(actions))
+    return tuple(reversed(actions))
+
+
+@intrinsic
+def _fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # numba's intrinsic protocol
+    """a * b + c rounded once (LLVM's fma: the CPU's instruction, or libm's where it has none)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):  # type: ignore[no-untyped-def]
+        return builder.fma(*args)
+
+    return sig, codegen
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _zone_distances(nodes: np.ndarray, hull: np.ndarray, cap: float, out: np.ndarray) -> None:
+    """``distances_to_hull(nodes, hull)`` into ``out``, with the same arithmetic in the same
+    order (sango_grouping.groups), so the same bits, but inf for the nodes farther than
+    ``cap`` from the hull's bounding box along x or y (farther than ``cap`` from the hull).
+
+    An edge's squared length there is ``e @ e``, OpenBLAS's ddot, whose kernels for CPUs
+    with FMA (numpy's wheels select them at run time) round it as ``fma(e1, e1, e0 * e0)``;
+    so does this. On a CPU without FMA numpy's would round twice and the two could differ in
+    the last bit (the tests compare them)."""
+    k = hull.shape[0]
+    n = nodes.shape[0]
+    x_lo, x_hi = hull[:, 0].min() - cap, hull[:, 0].max() + cap
+    y_lo, y_hi = hull[:, 1].min() - cap, hull[:, 1].max() + cap
+    near = np.empty(n, dtype=np.bool_)
+    for q in range(n):
+        x, y = nodes[q, 0], nodes[q, 1]
+        near[q] = x_lo <= x <= x_hi and y_lo <= y <= y_hi
+        out[q] = np.inf
+    if k == 1:
+        for q in range(n):
+            if near[q]:
+                out[q] = math.hypot(nodes[q, 0] - hull[0, 0], nodes[q, 1] - hull[0, 1])
+        return
+    pos = np.zeros(n, dtype=np.int64)
+    neg = np.zeros(n, dtype=np.int64)
+    area2 = 0.0
+    for i in range(k):
+        ax, ay = hull[i, 0], hull[i, 1]
+        j = (i + 1) % k
+        bx, by = hull[j, 0], hull[j, 1]
+        e0, e1 = bx - ax, by - ay
+        area2 += ax * by - bx * ay
+        length2: float = _fma(e1, e1, e0 * e0)  # type: ignore[call-arg]  # an intrinsic
+        for q in range(n):
+            if not near[q]:
+                continue
+            tx, ty = nodes[q, 0] - ax, nodes[q, 1] - ay
+            cross = e0 * ty - e1 * tx
+            if cross >= 0:
+                pos[q] += 1
+            if cross <= 0:
+                neg[q] += 1
+            along = 0.0
+            if length2 > 0:
+                along = min(max((tx * e0 + ty * e1) / length2, 0.0), 1.0)
+            out[q] = min(out[q], math.hypot(tx - along * e0, ty - along * e1))
+    if area2 != 0.0:
+        for q in range(n):
+            if near[q] and (pos[q] == k or neg[q] == k):
+                out[q] = 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _group_zone_step(
+    nodes: np.ndarray,
+    pos: np.ndarray,
+    eps: float,
+    min_samples: int,
+    prev_labels: np.ndarray,
+    prev_inside: np.ndarray,
+    depth: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:meth:`GroupZones.step`: adds the group zones' depth to ``depth`` (as
+    ``depth + g_depth``) and returns (each person's cluster, -1 for none; inside (groups,
+    nodes); the matching zone one step before), given the previous step's clusters and
+    inside. Cluster c is the group of label c (dense DBSCAN numbers them 0, 1, ... and
+    groups_from_labels lists them in that order)."""
+    n_nodes = nodes.shape[0]
+    labels, _core = dense_dbscan(pos, eps, min_samples)
+    n_g = 0
+    for p in range(labels.shape[0]):
+        n_g = max(n_g, labels[p] + 1)
+    inside = np.zeros((n_g, n_nodes), dtype=np.bool_)
+    before = np.zeros((n_g, n_nodes), dtype=np.bool_)
+    if n_g == 0:
+        return labels, inside, before
+    _rows, _starts, _c, _r, hull_xy, hull_starts = cluster_geometry(
+        pos, labels, np.arange(labels.shape[0])
+    )
+    g = np.empty((n_g, n_nodes))
+    for j in range(n_g):
+        # beyond 1.001 zones from its hull a node is outside the zone and 1 - g / zone <= 0
+        # adds 0.0 to its depth: its distance is not needed
+        _zone_distances(
+            nodes, hull_xy[hull_starts[j] : hull_starts[j + 1]], GROUP_ZONE_M * 1.001, g[j]
+        )
+    g_depth = np.zeros(n_nodes)
+    for j in range(n_g):
+        for q in range(n_nodes):
+            inside[j, q] = g[j, q] < GROUP_ZONE_M
+            g_depth[q] += max(0.0, 1.0 - g[j, q] / GROUP_ZONE_M)
+    for q in range(n_nodes):
+        depth[q] = depth[q] + GROUP_WEIGHT * g_depth[q]
+    n_prev = prev_inside.shape[0]
+    if n_prev:
+        shared = np.zeros((n_g, n_prev), dtype=np.int64)
+        for p in range(labels.shape[0]):
+            if labels[p] >= 0 and prev_labels[p] >= 0:
+                shared[labels[p], prev_labels[p]] += 1
+        for j in range(n_g):
+            i_best = 0
+            for i in range(1, n_prev):
+                if shared[j, i] > shared[j, i_best]:
+                    i_best = i
+            if shared[j, i_best] > 0:
+                before[j] = prev_inside[i_best]
+    return labels, inside, before
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _kept_at(inside: np.ndarray, inside_prev: np.ndarray, q: int, s: int) -> int:
+    kept = 0
+    for r in range(inside.shape[0]):
+        if inside[r, q] and inside_prev[r, s]:
+            kept += 1
+    return kept
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _search_kernel(
+    nodes: np.ndarray,
+    source: np.ndarray,
+    at_goal: np.ndarray,
+    start: int,
+    people: np.ndarray,
+    step_cost: float,
+    groups: bool,
+    eps: float,
+    min_samples: int,
+    before: np.ndarray,
+    terminal: np.ndarray,
+    has_terminal: bool,
+) -> tuple[float, int, int, np.ndarray]:
+    """:func:`search`'s loop (see :func:`search_compiled`): returns the best cost, its step
+    (-1 for none), its node and the parent moves."""
+    horizon, n_people = people.shape[0], people.shape[1]
+    n_nodes = nodes.shape[0]
+    n_moves = source.shape[0]
+    value = np.full(n_nodes, np.inf)
+    value[start] = 0.0
+    new = np.empty(n_nodes)
+    parent = np.full((horizon, n_nodes), -1, dtype=np.int8)
+    inside_prev = np.zeros((n_people, n_nodes), dtype=np.bool_)
+    inside = np.zeros((n_people, n_nodes), dtype=np.bool_)
+    for i in range(n_people):
+        for q in range(n_nodes):
+            d0 = math.hypot(nodes[q, 0] - before[i, 0], nodes[q, 1] - before[i, 1])
+            inside_prev[i, q] = d0 < PERSONAL_M
+    labels = np.full(n_people, -1, dtype=np.int64)
+    g_in = np.zeros((0, n_nodes), dtype=np.bool_)
+    if groups:  # the zones' step at the positions now, for the first step's entries
+        labels, g_in, _b = _group_zone_step(
+            nodes, before, eps, min_samples, labels, g_in, np.zeros(n_nodes)
+        )
+    depth = np.empty(n_nodes)
+    count = np.empty(n_nodes, dtype=np.int64)
+    g_count = np.zeros(n_nodes, dtype=np.int64)
+    # A person farther than this from the nodes' bounding box along x or y is out of every
+    # node's zone: inside nowhere, and 1 - d / PERSONAL_M <= 0 adds 0.0 to every depth (no
+    # change to a sum of terms >= 0), so such a person is skipped.
+    x_lo, x_hi = nodes[:, 0].min(), nodes[:, 0].max()
+    y_lo, y_hi = nodes[:, 1].min(), nodes[:, 1].max()
+    reach = PERSONAL_M * 1.001
+    best, best_t, best_node = np.inf, -1, -1
+    last = -1
+    for t in range(horizon):
+        pos = people[t]
+        depth[:] = 0.0
+        count[:] = 0
+        for i in range(n_people):  # summed person by person, as numpy sums axis 0
+            px, py = pos[i, 0], pos[i, 1]
+            if px < x_lo - reach or px > x_hi + reach or py < y_lo - reach or py > y_hi + reach:
+                inside[i, :] = False
+                continue
+            for q in range(n_nodes):
+                dx, dy = nodes[q, 0] - px, nodes[q, 1] - py
+                if abs(dx) > reach or abs(dy) > reach:  # out of the zone, as above
+                    inside[i, q] = False
+                    continue
+                d = math.hypot(dx, dy)
+                inside[i, q] = d < PERSONAL_M
+                depth[q] += max(0.0, 1.0 - d / PERSONAL_M)
+                if inside[i, q]:
+                    count[q] += 1
+        for q in range(n_nodes):
+            depth[q] = depth[q] + step_cost
+        g_before = g_in
+        if groups:
+            labels, g_in, g_before = _group_zone_step(
+                nodes, pos, eps, min_samples, labels, g_in, depth
+            )
+            g_count[:] = 0
+            for j in range(g_in.shape[0]):
+                for q in range(n_nodes):
+                    if g_in[j, q]:
+                        g_count[q] += 1
+        for q in range(n_nodes):
+            b = np.inf
+            mb = 0
+            for m in range(n_moves):
+                s = source[m, q]
+                has = s >= 0
+                s = s if has else 0
+                e = count[q]  # the zones q is in, less those held at s one step before
+                if e:
+                    e -= _kept_at(inside, inside_prev, q, s)
+                v = value[s] if has else np.inf
+                if groups:
+                    eg_n = g_count[q]
+                    if eg_n:
+                        eg_n -= _kept_at(g_in, g_before, q, s)
+                    c = v + depth[q] + (e + GROUP_WEIGHT * eg_n)
+                else:
+                    c = v + depth[q] + e
+                if c < b:
+                    b, mb = c, m
+            new[q] = b
+            parent[t, q] = mb if np.isfinite(b) else -1
+        k_best, v_best = -1, np.inf
+        for q in range(n_nodes):
+            if at_goal[q] and np.isfinite(new[q]) and new[q] < v_best:
+                k_best, v_best = q, new[q]
+        if k_best >= 0 and v_best < best:
+            best, best_t, best_node = v_best, t, k_best
+        any_finite = False
+        v_min = np.inf
+        for q in range(n_nodes):
+            if at_goal[q]:
+                new[q] = np.inf
+            value[q] = new[q]
+            if np.isfinite(value[q]):
+                any_finite = True
+            v_min = min(v_min, value[q])
+        inside, inside_prev = inside_prev, inside
+        last = t
+        if not any_finite or (not has_terminal and v_min >= best):
+            break
+    if has_terminal and last == horizon - 1:
+        k_best, v_best = 0, value[0] + terminal[0]
+        for q in range(1, n_nodes):
+            tot = value[q] + terminal[q]
+            if tot < v_best:
+                k_best, v_best = q, tot
+        if v_best < best:
+            best, best_t, best_node = v_best, last, k_best
+    return best, best_t, best_node, parent

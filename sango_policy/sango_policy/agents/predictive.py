@@ -7,14 +7,13 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import NDArray
 
 from sango_grouping import GroupingConfig
 from sango_sim.actions import STAY
 from sango_sim.simulator import Simulator
 
 from ..errors import PolicyError
-from ..lattice_search import GroupZones, Lattice, search
+from ..lattice_search import GroupZones, Lattice, search, search_compiled
 from .protocol import Observation
 
 if TYPE_CHECKING:
@@ -58,21 +57,20 @@ class PredictiveAgent:
         pos = sim.crowd.pos[view].copy()
         vel = sim.crowd.vel[view].copy()
         dt = sim.config.dt_s
-        zones = GroupZones(GroupingConfig()) if self.groups else None
-        if zones is not None:
-            zones.step(lat.nodes, pos)  # the clusters now, for the entry count
-
-        def people_at(t: int) -> NDArray[np.float64]:
-            return pos + vel * ((t + 1) * dt)
-
-        _, actions = search(
-            lat,
-            start,
-            people_at,
-            self.horizon,
-            self.step_cost,
-            zones,
-            before=pos,
-            terminal=terminal,
-        )
+        # where the people will be after each step, at constant velocity
+        ahead = (np.arange(self.horizon) + 1) * dt
+        people = pos[None] + vel[None] * ahead[:, None, None]
+        found = search_compiled(
+            lat, start, people, self.step_cost, GroupingConfig() if self.groups else None, pos,
+            terminal,
+        )  # fmt: skip
+        if found is None:  # too many people in view for the compiled DBSCAN: numpy's search
+            zones = GroupZones(GroupingConfig()) if self.groups else None
+            if zones is not None:
+                zones.step(lat.nodes, pos)  # the clusters now, for the entry count
+            found = search(
+                lat, start, lambda t: people[t], self.horizon, self.step_cost, zones,
+                before=pos, terminal=terminal,
+            )  # fmt: skip
+        actions = found[1]
         return actions[0] if actions else STAY

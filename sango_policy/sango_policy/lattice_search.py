@@ -124,7 +124,7 @@ class Lattice:
     def of(cls, sim: Simulator) -> Lattice:
         nodes, nb, shape = lattice_of(sim)
         at_goal = np.hypot(*(nodes - sim.goal_xy).T) <= sim.config.agent.goal_tolerance_m
-        geo = np.array([sim.geodesic_to_goal(p) for p in nodes])
+        geo = sim.goal_path.geodesics_m(nodes)
         return cls(nodes, nb, _sources(nb), at_goal, geo, shape)
 
     def window(self, start: int, radius: int) -> tuple[Lattice, int]:
@@ -141,25 +141,68 @@ class Lattice:
         the first node, fall the same way."""
         w, h = self.shape
         si, sj = divmod(start, h)
-        rows = np.arange(max(si - radius, 0), min(si + radius, w - 1) + 1)
-        cols = np.arange(max(sj - radius, 0), min(sj + radius, h - 1) + 1)
-        idx = (rows[:, None] * h + cols[None, :]).ravel()
-        local = np.full(self.nodes.shape[0], -1, dtype=np.int64)
-        local[idx] = np.arange(idx.size)
-        sub = self.nb[:, idx]
-        nb = np.where(sub >= 0, local[sub], -1)  # local[-1] reads the last node: mask it
+        r0, r1 = max(si - radius, 0), min(si + radius, w - 1) + 1
+        c0, c1 = max(sj - radius, 0), min(sj + radius, h - 1) + 1
+        idx, nb, source = _window_arrays(self.nb, h, r0, r1, c0, c1)
         lat = Lattice(
             self.nodes[idx],
             nb,
-            _sources(nb),
+            source,
             self.at_goal[idx],
             self.geodesic_m[idx],
-            (rows.size, cols.size),
+            (r1 - r0, c1 - c0),
         )
-        return lat, int(local[start])
+        return lat, (si - r0) * (c1 - c0) + (sj - c0)
 
     def node_of(self, xy: NDArray[np.float64]) -> int:
-        return int(np.argmin(np.hypot(*(self.nodes - xy).T)))
+        """The node nearest ``xy`` (the first of equally near ones)."""
+        return int(_nearest(self.nodes, float(xy[0]), float(xy[1])))
+
+
+@njit(cache=True, nogil=True)
+def _window_arrays(
+    nb: np.ndarray, h: int, r0: int, r1: int, c0: int, c1: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The window of lattice rows [r0, r1) and columns [c0, c1) of a lattice ``h`` columns
+    wide: its nodes' indices in the lattice, row-major; per move its nodes' neighbours in it
+    (-1 where blocked or outside); and :func:`_sources` of those."""
+    wc = c1 - c0
+    n = (r1 - r0) * wc
+    idx = np.empty(n, dtype=np.int64)
+    for r in range(r0, r1):
+        for c in range(c0, c1):
+            idx[(r - r0) * wc + c - c0] = r * h + c
+    n_moves = nb.shape[0]
+    sub = np.full((n_moves, n), -1, dtype=np.int64)
+    source = np.full((n_moves, n), -1, dtype=np.int64)
+    for m in range(n_moves):
+        for q in range(n):
+            v = nb[m, idx[q]]
+            if v < 0:
+                continue
+            r, c = v // h, v % h
+            if r0 <= r < r1 and c0 <= c < c1:
+                sub[m, q] = (r - r0) * wc + c - c0
+        for q in range(n):  # as _sources: in node order, a later node's entry kept
+            if sub[m, q] >= 0:
+                source[m, sub[m, q]] = q
+    return idx, sub, source
+
+
+@njit(cache=True, nogil=True)
+def _nearest(nodes: np.ndarray, x: float, y: float) -> int:
+    """``np.argmin(np.hypot(*(nodes - (x, y)).T))``: the same hypot and the first minimum;
+    a node farther than the best so far along x or y (with a margin for hypot's rounding)
+    cannot be nearer nor tie, so its hypot is skipped."""
+    best, k = np.inf, 0
+    for q in range(nodes.shape[0]):
+        dx, dy = nodes[q, 0] - x, nodes[q, 1] - y
+        if abs(dx) > best * (1.0 + 1e-9) or abs(dy) > best * (1.0 + 1e-9):
+            continue
+        d = math.hypot(dx, dy)
+        if d < best:
+            best, k = d, q
+    return k
 
 
 def _kept(

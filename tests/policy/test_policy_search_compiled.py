@@ -15,6 +15,7 @@ from sango_policy.lattice_search import (
     GroupZones,
     Lattice,
     _group_zone_step,
+    _sources,
     _zone_distances,
     search,
     search_compiled,
@@ -170,3 +171,46 @@ def test_compiled_zone_distances_equal_distances_to_hull() -> None:
         _zone_distances(nodes, hull, 1.5, got)
         near = want <= 1.5
         assert got[near].tobytes() == want[near].tobytes() and (got[~near] >= 1.5).all()
+
+
+def _window_in_numpy(lat: Lattice, start: int, radius: int) -> tuple[NDArray, NDArray]:
+    """The window's node indices and neighbours as numpy gathers them (the kernel's
+    reference)."""
+    w, h = lat.shape
+    si, sj = divmod(start, h)
+    rows = np.arange(max(si - radius, 0), min(si + radius, w - 1) + 1)
+    cols = np.arange(max(sj - radius, 0), min(sj + radius, h - 1) + 1)
+    idx = (rows[:, None] * h + cols[None, :]).ravel()
+    local = np.full(lat.nodes.shape[0], -1, dtype=np.int64)
+    local[idx] = np.arange(idx.size)
+    sub = lat.nb[:, idx]
+    return idx, np.where(sub >= 0, local[sub], -1)
+
+
+@pytest.mark.parametrize("scenario", ["env-2", "cog-complex"])
+def test_windows_nearest_nodes_and_geodesics_equal_numpys(scenario: str) -> None:
+    world = SangoWorld(get_scenario(scenario).config, WorldConfig(), seed=0)
+    world.reset(1)
+    full = Lattice.of(world.sim)
+    sim = world.sim
+    geo = np.array([sim.geodesic_to_goal(p) for p in full.nodes])
+    assert full.geodesic_m.tobytes() == geo.tobytes()
+    rng = np.random.default_rng(4)
+    corners = [0, full.shape[1] - 1, full.nodes.shape[0] - 1]
+    for k in [*corners, *rng.integers(full.nodes.shape[0], size=30).tolist()]:
+        for radius in (1, 3, 8):
+            lat, start = full.window(int(k), radius)
+            idx, nb = _window_in_numpy(full, int(k), radius)
+            assert np.array_equal(lat.nodes, full.nodes[idx]) and np.array_equal(lat.nb, nb)
+            assert np.array_equal(lat.source, _sources(nb))
+            assert start == int(np.nonzero(idx == k)[0][0])
+    step = sim.config.agent.step_cells * sim.grid.resolution_m
+    xs = np.concatenate(
+        [
+            rng.uniform(0.0, sim.grid.width_m, (200, 2)),
+            full.nodes[rng.integers(full.nodes.shape[0], size=50)],  # on a node
+            full.nodes[:50] + [0.5 * step, 0.0],  # halfway between two: a tie
+        ]
+    )
+    for xy in xs:
+        assert full.node_of(xy) == int(np.argmin(np.hypot(*(full.nodes - xy).T)))

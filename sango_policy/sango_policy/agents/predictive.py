@@ -20,6 +20,10 @@ if TYPE_CHECKING:
     from ..world import SangoWorld
 
 
+_ZONES = GroupingConfig()
+"""The clusters whose zones the planner avoids: the grouping node's defaults."""
+
+
 class PredictiveAgent:
     """A deployable planner (no foresight): each step it predicts the people in view at
     constant velocity for ``horizon`` steps and takes the first move of the least-cost path
@@ -61,11 +65,10 @@ class PredictiveAgent:
         ahead = (np.arange(self.horizon) + 1) * dt
         people = pos[None] + vel[None] * ahead[:, None, None]
         found = search_compiled(
-            lat, start, people, self.step_cost, GroupingConfig() if self.groups else None, pos,
-            terminal,
+            lat, start, people, self.step_cost, _ZONES if self.groups else None, pos, terminal,
         )  # fmt: skip
         if found is None:  # too many people in view for the compiled DBSCAN: numpy's search
-            zones = GroupZones(GroupingConfig()) if self.groups else None
+            zones = GroupZones(_ZONES) if self.groups else None
             if zones is not None:
                 zones.step(lat.nodes, pos)  # the clusters now, for the entry count
             found = search(

@@ -83,6 +83,14 @@ class GoalPath:
         r, c = self._cell_at(x, y)
         return float(self.field.dist[r, c]) * self.grid.resolution_m
 
+    def geodesics_m(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """`geodesic_m` of every (n, 2) point: the same cells (``int()`` truncates as
+        ``astype`` does) and the same products."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        c = np.clip((pts[:, 0] / self._res).astype(np.int64), 0, self._cols - 1)
+        r = np.clip((pts[:, 1] / self._res).astype(np.int64), 0, self._rows - 1)
+        return self.field.dist[self._near_r[r, c], self._near_c[r, c]] * self.grid.resolution_m
+
     def waypoint(self, xy: NDArray[np.float64], lookahead_m: float = 1.0) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the path from ``xy`` (the goal when that is nearer)."""
         res = self.grid.resolution_m

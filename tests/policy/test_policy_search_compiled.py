@@ -209,7 +209,7 @@ def test_windows_nearest_nodes_and_geodesics_equal_numpys(scenario: str) -> None
         [
             rng.uniform(0.0, sim.grid.width_m, (200, 2)),
             full.nodes[rng.integers(full.nodes.shape[0], size=50)],  # on a node
-            full.nodes[:50] + [0.5 * step, 0.0],  # halfway between two: a tie
+            full.nodes[:50] + np.array([0.5 * step, 0.0]),  # halfway between two: a tie
         ]
     )
     for xy in xs:

@@ -12,6 +12,9 @@
 # its share, the seconds from the command's launch to PPO's start (run.json's mtime) and their
 # share, the warm start's parts (bc.json), and the sha256 of the final model's policy.pth and
 # policy.optimizer.pth (the same at both commits when training is unchanged).
+# CONFIG (default: none, the default configuration) is a training config both sides run with,
+# e.g. CONFIG=docs/bench/social-two-processes.yaml (the shipped models' predictive warm start,
+# envs and demonstrations in two processes).
 set -euo pipefail
 REV="${1:?revision}"
 ROUNDS="${2:?rounds}"
@@ -21,18 +24,24 @@ HEAD_REV="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- . || echo +dir
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 mkdir -p "$OUT"
+CFG=()
+if [ -n "${CONFIG:-}" ]; then
+  CFG=(--config "$(cd "$(dirname "$CONFIG")" && pwd)/$(basename "$CONFIG")")  # the checkout's file
+fi
 . "$(dirname "$0")/at_rev.sh"
 export_rev "$WORK/src" "$REV"
 before() { sango_at "$WORK/src" "$@"; }
-before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 2048 \
+before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 2048 "${CFG[@]}" \
   --out "$WORK/prime" > /dev/null
 run() {  # side, round
   local dir="$WORK/$1-$2" t0 t1
   t0=$(date +%s.%N)
   if [ "$1" = before ]; then
-    before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 --out "$dir" > /dev/null
+    before train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 "${CFG[@]}" \
+      --out "$dir" > /dev/null
   else
-    .venv/bin/sango train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 --out "$dir" > /dev/null
+    .venv/bin/sango train --no-progress --seed 0 --scenario env-1,env-2,env-3 --steps 30000 \
+      "${CFG[@]}" --out "$dir" > /dev/null
   fi
   t1=$(date +%s.%N)
   echo "$t0 $t1" > "$dir/wall"

@@ -275,13 +275,15 @@ def make_vec_env(
 
 def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None = None) -> Any:
     """A fresh SB3 PPO (MultiInputPolicy, CPU) with the settings of ``cfg``: what training
-    and the training benchmark both use."""
+    and the training benchmark both use. Without ``tensorboard_log`` it logs nowhere (SB3's
+    default logger would leave an empty directory in the temporary directory per learn)."""
     from stable_baselines3 import PPO
+    from stable_baselines3.common.logger import Logger
 
     from .agents.ppo import configure_torch
 
     configure_torch()
-    return PPO(
+    model = PPO(
         "MultiInputPolicy",
         venv,
         learning_rate=cfg.learning_rate,
@@ -298,6 +300,9 @@ def make_ppo(venv: Any, cfg: TrainConfig, seed: int, tensorboard_log: str | None
         tensorboard_log=tensorboard_log,
         verbose=0,
     )
+    if tensorboard_log is None:
+        model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def train(

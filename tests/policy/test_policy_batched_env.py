@@ -2,6 +2,8 @@
 over Monitor-wrapped SangoEnvs, alone and as the shards of a ShardedVecEnv, and PPO learns the
 same weights on it; build_observations' rows are build_observation's."""
 
+import tempfile
+
 import numpy as np
 import pytest
 import torch
@@ -180,8 +182,11 @@ def test_a_shared_step_error_names_the_cause_and_a_dead_helper_is_reported() -> 
     assert not any(p.is_alive() for p in sh._procs)
 
 
-def test_ppo_learns_the_same_weights() -> None:
+def test_ppo_learns_the_same_weights(monkeypatch, tmp_path) -> None:
+    """... and, without a TensorBoard directory, learns without leaving SB3's empty log
+    directory in the temporary directory (as SB3's default logger does on every learn)."""
     torch.set_num_threads(1)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     cfg = TrainConfig(n_steps=64, batch_size=64, n_epochs=2, net_arch=(16,))
     ref, vec = _pair(2)
     try:
@@ -195,6 +200,7 @@ def test_ppo_learns_the_same_weights() -> None:
     finally:
         ref.close()
         vec.close()
+    assert not list(tmp_path.glob("SB3-*"))
 
 
 def test_refuses_mixed_spaces_and_other_envs() -> None:

@@ -308,7 +308,8 @@ def search_compiled(
     min_samples = grouping.min_samples if grouping is not None else 1
     term = terminal if terminal is not None else np.zeros(0)
     best, best_t, best_node, parent = _search_kernel(
-        lat.nodes, lat.source, lat.at_goal, start, np.ascontiguousarray(people, dtype=float),
+        lat.nodes, lat.shape[1], lat.source, lat.at_goal, start,
+        np.ascontiguousarray(people, dtype=float),
         float(step_cost), groups, float(eps), int(min_samples),
         np.ascontiguousarray(before, dtype=float), term, terminal is not None,
     )  # fmt: skip
@@ -464,6 +465,7 @@ def _kept_at(inside: np.ndarray, inside_prev: np.ndarray, q: int, s: int) -> int
 @njit(cache=True, nogil=True, error_model="numpy")
 def _search_kernel(
     nodes: np.ndarray,
+    h: int,
     source: np.ndarray,
     at_goal: np.ndarray,
     start: int,
@@ -476,10 +478,18 @@ def _search_kernel(
     terminal: np.ndarray,
     has_terminal: bool,
 ) -> tuple[float, int, int, np.ndarray]:
-    """:func:`search`'s loop (see :func:`search_compiled`): returns the best cost, its step
-    (-1 for none), its node and the parent moves."""
+    """:func:`search`'s loop (see :func:`search_compiled`) on a lattice of rows ``h`` nodes
+    long: returns the best cost, its step (-1 for none), its node and the parent moves.
+
+    After t + 1 steps only the nodes within t + 1 king moves of ``start`` (Chebyshev distance
+    of their lattice indices) can have a finite cost; every other node's moves all come from
+    nodes of infinite cost, so its cost stays inf and its parent -1 whatever its zones. Step
+    t therefore prices only that square of nodes, which is what numpy's search computes there
+    too, and leaves the rest at inf."""
     horizon, n_people = people.shape[0], people.shape[1]
     n_nodes = nodes.shape[0]
+    w = n_nodes // h
+    si, sj = start // h, start % h
     n_moves = source.shape[0]
     value = np.full(n_nodes, np.inf)
     value[start] = 0.0
@@ -487,10 +497,12 @@ def _search_kernel(
     parent = np.full((horizon, n_nodes), -1, dtype=np.int8)
     inside_prev = np.zeros((n_people, n_nodes), dtype=np.bool_)
     inside = np.zeros((n_people, n_nodes), dtype=np.bool_)
+    reach = PERSONAL_M * 1.001  # farther along x or y: out of the zone (see the loop below)
     for i in range(n_people):
         for q in range(n_nodes):
-            d0 = math.hypot(nodes[q, 0] - before[i, 0], nodes[q, 1] - before[i, 1])
-            inside_prev[i, q] = d0 < PERSONAL_M
+            dx, dy = nodes[q, 0] - before[i, 0], nodes[q, 1] - before[i, 1]
+            if abs(dx) <= reach and abs(dy) <= reach:
+                inside_prev[i, q] = math.hypot(dx, dy) < PERSONAL_M
     labels = np.full(n_people, -1, dtype=np.int64)
     g_in = np.zeros((0, n_nodes), dtype=np.bool_)
     if groups:  # the zones' step at the positions now, for the first step's entries
@@ -505,11 +517,12 @@ def _search_kernel(
     # change to a sum of terms >= 0), so such a person is skipped.
     x_lo, x_hi = nodes[:, 0].min(), nodes[:, 0].max()
     y_lo, y_hi = nodes[:, 1].min(), nodes[:, 1].max()
-    reach = PERSONAL_M * 1.001
     best, best_t, best_node = np.inf, -1, -1
     last = -1
     for t in range(horizon):
         pos = people[t]
+        r_lo, r_hi = max(si - t - 1, 0), min(si + t + 1, w - 1) + 1  # the square of step t
+        c_lo, c_hi = max(sj - t - 1, 0), min(sj + t + 1, h - 1) + 1
         depth[:] = 0.0
         count[:] = 0
         for i in range(n_people):  # summed person by person, as numpy sums axis 0
@@ -517,16 +530,17 @@ def _search_kernel(
             if px < x_lo - reach or px > x_hi + reach or py < y_lo - reach or py > y_hi + reach:
                 inside[i, :] = False
                 continue
-            for q in range(n_nodes):
-                dx, dy = nodes[q, 0] - px, nodes[q, 1] - py
-                if abs(dx) > reach or abs(dy) > reach:  # out of the zone, as above
-                    inside[i, q] = False
-                    continue
-                d = math.hypot(dx, dy)
-                inside[i, q] = d < PERSONAL_M
-                depth[q] += max(0.0, 1.0 - d / PERSONAL_M)
-                if inside[i, q]:
-                    count[q] += 1
+            for r in range(r_lo, r_hi):
+                for q in range(r * h + c_lo, r * h + c_hi):
+                    dx, dy = nodes[q, 0] - px, nodes[q, 1] - py
+                    if abs(dx) > reach or abs(dy) > reach:  # out of the zone, as above
+                        inside[i, q] = False
+                        continue
+                    d = math.hypot(dx, dy)
+                    inside[i, q] = d < PERSONAL_M
+                    depth[q] += max(0.0, 1.0 - d / PERSONAL_M)
+                    if inside[i, q]:
+                        count[q] += 1
         for q in range(n_nodes):
             depth[q] = depth[q] + step_cost
         g_before = g_in
@@ -539,28 +553,30 @@ def _search_kernel(
                 for q in range(n_nodes):
                     if g_in[j, q]:
                         g_count[q] += 1
-        for q in range(n_nodes):
-            b = np.inf
-            mb = 0
-            for m in range(n_moves):
-                s = source[m, q]
-                has = s >= 0
-                s = s if has else 0
-                e = count[q]  # the zones q is in, less those held at s one step before
-                if e:
-                    e -= _kept_at(inside, inside_prev, q, s)
-                v = value[s] if has else np.inf
-                if groups:
-                    eg_n = g_count[q]
-                    if eg_n:
-                        eg_n -= _kept_at(g_in, g_before, q, s)
-                    c = v + depth[q] + (e + GROUP_WEIGHT * eg_n)
-                else:
-                    c = v + depth[q] + e
-                if c < b:
-                    b, mb = c, m
-            new[q] = b
-            parent[t, q] = mb if np.isfinite(b) else -1
+        new[:] = np.inf  # outside the square
+        for r in range(r_lo, r_hi):
+            for q in range(r * h + c_lo, r * h + c_hi):
+                b = np.inf
+                mb = 0
+                for m in range(n_moves):
+                    s = source[m, q]
+                    has = s >= 0
+                    s = s if has else 0
+                    e = count[q]  # the zones q is in, less those held at s one step before
+                    if e:
+                        e -= _kept_at(inside, inside_prev, q, s)
+                    v = value[s] if has else np.inf
+                    if groups:
+                        eg_n = g_count[q]
+                        if eg_n:
+                            eg_n -= _kept_at(g_in, g_before, q, s)
+                        c = v + depth[q] + (e + GROUP_WEIGHT * eg_n)
+                    else:
+                        c = v + depth[q] + e
+                    if c < b:
+                        b, mb = c, m
+                new[q] = b
+                parent[t, q] = mb if np.isfinite(b) else -1
         k_best, v_best = -1, np.inf
         for q in range(n_nodes):
             if at_goal[q] and np.isfinite(new[q]) and new[q] < v_best:

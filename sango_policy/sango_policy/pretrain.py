@@ -362,8 +362,8 @@ def collect_demos(
     observed together by one compiled call. Each episode depends only on its scenario and
     seed, so the pairs are the same for any ``lockstep`` and ``processes`` (tests compare
     them); a few episodes past the last one kept run for nothing. Two processes collect
-    1.7-2.0x faster than one here; ``lockstep`` above 1 does not pay (the demonstrator, not the
-    observation, is the cost: docs/PERFORMANCE.md), hence the default of 1."""
+    1.7-2.0x faster than one here; ``lockstep`` above 1 does not pay (docs/PERFORMANCE.md; for the
+    predictive planner docs/bench/demo-speed-predictive-a1bb12b.txt), hence the default of 1."""
     return DemoCollection(
         scenarios,
         grouping,

@@ -38,8 +38,7 @@ class TrainConfig:
         2,
         "processes that step the envs, the learner's included (1 = all in the learner's; "
         "the envs are split evenly unless learner_envs says otherwise, at most one process "
-        "per env), and that collect the warm "
-        "start's demonstrations; the episodes and demonstrations are the same for any value",
+        "per env); the episodes are the same for any value",
         low=1,
     )
     learner_envs: int = param(
@@ -63,11 +62,19 @@ class TrainConfig:
         30_000, "behaviour-cloning warm start: demonstration steps (0 = from scratch)", low=0
     )
     bc_epochs: int = param(8, "behaviour-cloning epochs over the demonstrations", low=1)
+    bc_processes: int = param(
+        0,
+        "processes that collect the warm start's demonstrations, forked while the envs and "
+        "the model are built (0 = one per CPU core this process may run on; 1 = in the "
+        "learner's process, after the model is built); the demonstrations are the same for "
+        "any value",
+        low=0,
+    )
     bc_demonstrator: str = param(
         "waypoint",
         "who the warm start imitates: the waypoint baseline, the predictive planner "
-        "(constant-velocity people) or the clairvoyant one (knows the people's future); "
-        "both planners are in sango_policy.oracle",
+        "(constant-velocity people; sango_policy.agents.predictive) or the clairvoyant one "
+        "(knows the people's future; sango_policy.analysis.clairvoyant)",
         choices=("waypoint", "predictive", "clairvoyant"),
     )
     bc_dagger_iters: int = param(
@@ -94,6 +101,16 @@ class TrainConfig:
         if procs == 1:
             return self.n_envs
         return min(self.learner_envs, self.n_envs - procs + 1) if self.learner_envs else None
+
+    def demo_processes(self) -> int:
+        """The processes that collect the demonstrations: ``bc_processes``, or for 0 the CPU
+        cores this process may run on."""
+        if self.bc_processes:
+            return self.bc_processes
+        try:
+            return max(1, len(os.sched_getaffinity(0)))
+        except AttributeError:  # not on Linux
+            return max(1, os.cpu_count() or 1)
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")
@@ -366,7 +383,7 @@ def train(
             demonstrator=cfg.bc_demonstrator,
             step_cost=cfg.bc_step_cost,
             observation=obs_cfg,
-            processes=cfg.env_processes,
+            processes=cfg.demo_processes(),
         )
     # torch and SB3 are imported only now, after the demonstration processes forked: their
     # ~2 s of imports overlap the demonstrations, and the forked processes do not carry them.
@@ -437,7 +454,7 @@ def train(
                     step_cost=cfg.bc_step_cost,
                     student=model.policy,
                     observation=obs_cfg,
-                    processes=cfg.env_processes,
+                    processes=cfg.demo_processes(),
                 )
                 demo_obs = {k: np.concatenate([v, more_obs[k]]) for k, v in demo_obs.items()}
                 demo_act = np.concatenate([demo_act, more_act])

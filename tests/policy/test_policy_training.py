@@ -31,10 +31,11 @@ def test_train_resume_and_plot(tmp_path) -> None:
 
 
 def test_training_writes_the_same_episodes_with_one_or_two_processes(tmp_path) -> None:
+    """Envs and demonstrations in the learner's process, or each in two processes."""
     logs = []
     for procs in (1, 2):
         out = tmp_path / f"p{procs}"
-        cfg = _tiny(env_processes=procs, bc_demo_steps=200)
+        cfg = _tiny(env_processes=procs, bc_processes=procs, bc_demo_steps=200)
         train(("cog-simple",), True, 640, 3, out, cfg, progress=False)
         with (out / "episodes.csv").open() as f:
             logs.append([{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(f)])

@@ -4,8 +4,8 @@ Usage: .venv/bin/python docs/results/discomfort_bound.py [EPISODES] [OUT.json]
 (default 100 episodes, seeds 0..EPISODES-1 as in reproduce.sh; writes
 docs/results/bound/bound.json and prints a markdown table).
 
-For every episode, sango_policy.oracle.plan finds the path of least cost knowing where every
-person will be, and the path is replayed through the real world and metrics:
+For every episode, sango_policy.analysis.clairvoyant.plan finds the path of least cost knowing
+where every person will be, and the path is replayed through the real world and metrics:
 - "personal bound": cost = personal-zone discomfort; its mean is a lower bound on the
   personal-zone discomfort of any policy that reaches the goal (people ignore the robot);
 - "+ groups": cost = personal- plus group-zone discomfort (group zones of DBSCAN clusters of

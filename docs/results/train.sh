@@ -38,8 +38,9 @@ printf "sim:\n  people:\n    react_to_robot: true\n$PAPER$OLD_OBS" > runs/react.
 cp runs/react-grouping/model.zip docs/results/react/react-trained-grouping.zip
 cp runs/react-nogrouping/model.zip docs/results/react/react-trained-nogrouping.zip
 # Warm starts from planners (docs/RESULTS.md, "PPO from planner demonstrations"): the
-# clairvoyant and the predictive demonstrator (sango_policy/oracle.py), each with the paper's
-# reward and with a stronger one (gamma 0.99, person_scale -100, group_exp 5).
+# clairvoyant and the predictive demonstrator (sango_policy/analysis/clairvoyant.py,
+# sango_policy/agents/predictive.py), each with the paper's reward and with a stronger one
+# (gamma 0.99, person_scale -100, group_exp 5).
 STRONG="gamma: 0.99\nenv_processes: 1\nreward:\n  person_scale: -100.0\n  group_exp: 5.0\n$PAPER$OLD_OBS"
 printf "bc_demonstrator: clairvoyant\nenv_processes: 1\n$PAPER$OLD_OBS" > runs/clairvoyant.yaml
 printf "bc_demonstrator: clairvoyant\n$STRONG" > runs/cv-strong.yaml

@@ -298,20 +298,25 @@ def search_compiled(
     front (``people``: (horizon, n, 2), after each step) and the zones' clusters as
     :class:`GroupZones` finds them (``grouping``; None: no group zones), with ``before``
     their positions now (the group zones' first step is taken there, as the predictive agent
-    does). The same cost and moves as :func:`search`, bit for bit (tests/policy compare them);
-    None when it cannot take them: with group zones and more people than DBSCAN's dense pass
-    handles (:func:`sango_grouping.dbscan.dbscan` clusters larger inputs with a k-d tree)."""
-    if grouping is not None and people.shape[1] > DENSE_MAX_N:
-        return None
+    does). The same cost and moves as :func:`search`, bit for bit, for finite positions
+    (tests/policy compare them). None where it cannot promise that:
+
+    - a lattice of one node, whose (people, 1) sums numpy adds pairwise rather than in order;
+    - with group zones, more people than DBSCAN's dense pass handles
+      (:func:`sango_grouping.dbscan.dbscan` clusters larger inputs with a k-d tree), or a
+      numpy whose 2-vector dot rounds neither way :func:`_numpy_dot_fma` knows."""
     groups = grouping is not None
+    fma_dot = _numpy_dot_fma() if groups else True
+    if lat.nodes.shape[0] < 2 or (groups and (people.shape[1] > DENSE_MAX_N or fma_dot is None)):
+        return None
     eps = grouping.eps_m if grouping is not None else 1.0
     min_samples = grouping.min_samples if grouping is not None else 1
-    term = terminal if terminal is not None else np.zeros(0)
+    term = np.ascontiguousarray(terminal if terminal is not None else np.zeros(0), dtype=float)
     best, best_t, best_node, parent = _search_kernel(
         lat.nodes, lat.shape[1], lat.source, lat.at_goal, start,
         np.ascontiguousarray(people, dtype=float),
         float(step_cost), groups, float(eps), int(min_samples),
-        np.ascontiguousarray(before, dtype=float), term, terminal is not None,
+        np.ascontiguousarray(before, dtype=float), term, terminal is not None, bool(fma_dot),
     )  # fmt: skip
     if best_t < 0:
         return float("inf"), ()
@@ -344,15 +349,18 @@ def _fma(typingctx, a, b, c):  # type: ignore[no-untyped-def]  # numba's intrins
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _zone_distances(nodes: np.ndarray, hull: np.ndarray, cap: float, out: np.ndarray) -> None:
+def _zone_distances(
+    nodes: np.ndarray, hull: np.ndarray, cap: float, fma_dot: bool, out: np.ndarray
+) -> None:
     """``distances_to_hull(nodes, hull)`` into ``out``, with the same arithmetic in the same
-    order (sango_grouping.groups), so the same bits, but inf for the nodes farther than
-    ``cap`` from the hull's bounding box along x or y (farther than ``cap`` from the hull).
+    order (sango_grouping.groups), so the same bits, except that a node farther than ``cap``
+    from the hull's bounding box along x or y (so farther than ``cap`` from the hull) gets
+    inf instead of its distance, unless that function puts it inside (0): on the line of a
+    hull whose points are collinear but whose doubled area rounds to nonzero, every node
+    has all its cross products 0, so it counts as inside, however far.
 
-    An edge's squared length there is ``e @ e``, OpenBLAS's ddot, whose kernels for CPUs
-    with FMA (numpy's wheels select them at run time) round it as ``fma(e1, e1, e0 * e0)``;
-    so does this. On a CPU without FMA numpy's would round twice and the two could differ in
-    the last bit (the tests compare them)."""
+    An edge's squared length there is ``e @ e``, numpy's BLAS ddot; :func:`_numpy_dot_fma`
+    tells how it rounds on this machine (``fma_dot``)."""
     k = hull.shape[0]
     n = nodes.shape[0]
     x_lo, x_hi = hull[:, 0].min() - cap, hull[:, 0].max() + cap
@@ -376,24 +384,56 @@ def _zone_distances(nodes: np.ndarray, hull: np.ndarray, cap: float, out: np.nda
         bx, by = hull[j, 0], hull[j, 1]
         e0, e1 = bx - ax, by - ay
         area2 += ax * by - bx * ay
-        length2: float = _fma(e1, e1, e0 * e0)  # type: ignore[call-arg]  # an intrinsic
+        if fma_dot:
+            length2: float = _fma(e1, e1, e0 * e0)  # type: ignore[call-arg]  # an intrinsic
+        else:
+            length2 = e0 * e0 + e1 * e1
         for q in range(n):
-            if not near[q]:
-                continue
             tx, ty = nodes[q, 0] - ax, nodes[q, 1] - ay
             cross = e0 * ty - e1 * tx
             if cross >= 0:
                 pos[q] += 1
             if cross <= 0:
                 neg[q] += 1
+            if not near[q]:
+                continue
             along = 0.0
             if length2 > 0:
                 along = min(max((tx * e0 + ty * e1) / length2, 0.0), 1.0)
             out[q] = min(out[q], math.hypot(tx - along * e0, ty - along * e1))
     if area2 != 0.0:
         for q in range(n):
-            if near[q] and (pos[q] == k or neg[q] == k):
+            if pos[q] == k or neg[q] == k:
                 out[q] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _fma_dots(e: np.ndarray) -> np.ndarray:
+    out = np.empty(e.shape[0])
+    for i in range(e.shape[0]):
+        out[i] = _fma(e[i, 1], e[i, 1], e[i, 0] * e[i, 0])  # type: ignore[call-arg]
+    return out
+
+
+_DOT_FMA: list[bool | None] = []
+
+
+def _numpy_dot_fma() -> bool | None:
+    """How numpy's ``e @ e`` of a 2-vector rounds here (the BLAS numpy's wheel picked for this
+    CPU): True as ``fma(e1, e1, e0 * e0)`` (OpenBLAS's kernels for CPUs with FMA), False as
+    ``e0 * e0 + e1 * e1`` rounded twice, None as neither (the compiled search then declines
+    group zones). Probed once, on 4,000 random vectors of mixed scales."""
+    if not _DOT_FMA:
+        rng = np.random.default_rng(0)
+        e = rng.normal(size=(4000, 2)) * rng.choice([1e-3, 1.0, 1e3], (4000, 1))
+        dots = np.array([float(v @ v) for v in e])
+        if np.array_equal(dots, _fma_dots(e)):
+            _DOT_FMA.append(True)
+        elif np.array_equal(dots, e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]):
+            _DOT_FMA.append(False)
+        else:
+            _DOT_FMA.append(None)
+    return _DOT_FMA[0]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -405,6 +445,7 @@ def _group_zone_step(
     prev_labels: np.ndarray,
     prev_inside: np.ndarray,
     depth: np.ndarray,
+    fma_dot: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:meth:`GroupZones.step`: adds the group zones' depth to ``depth`` (as
     ``depth + g_depth``) and returns (each person's cluster, -1 for none; inside (groups,
@@ -428,8 +469,9 @@ def _group_zone_step(
         # beyond 1.001 zones from its hull a node is outside the zone and 1 - g / zone <= 0
         # adds 0.0 to its depth: its distance is not needed
         _zone_distances(
-            nodes, hull_xy[hull_starts[j] : hull_starts[j + 1]], GROUP_ZONE_M * 1.001, g[j]
-        )
+            nodes, hull_xy[hull_starts[j] : hull_starts[j + 1]], GROUP_ZONE_M * 1.001, fma_dot,
+            g[j],
+        )  # fmt: skip
     g_depth = np.zeros(n_nodes)
     for j in range(n_g):
         for q in range(n_nodes):
@@ -477,6 +519,7 @@ def _search_kernel(
     before: np.ndarray,
     terminal: np.ndarray,
     has_terminal: bool,
+    fma_dot: bool,
 ) -> tuple[float, int, int, np.ndarray]:
     """:func:`search`'s loop (see :func:`search_compiled`) on a lattice of rows ``h`` nodes
     long: returns the best cost, its step (-1 for none), its node and the parent moves.
@@ -507,7 +550,7 @@ def _search_kernel(
     g_in = np.zeros((0, n_nodes), dtype=np.bool_)
     if groups:  # the zones' step at the positions now, for the first step's entries
         labels, g_in, _b = _group_zone_step(
-            nodes, before, eps, min_samples, labels, g_in, np.zeros(n_nodes)
+            nodes, before, eps, min_samples, labels, g_in, np.zeros(n_nodes), fma_dot
         )
     depth = np.empty(n_nodes)
     count = np.empty(n_nodes, dtype=np.int64)
@@ -546,7 +589,7 @@ def _search_kernel(
         g_before = g_in
         if groups:
             labels, g_in, g_before = _group_zone_step(
-                nodes, pos, eps, min_samples, labels, g_in, depth
+                nodes, pos, eps, min_samples, labels, g_in, depth, fma_dot
             )
             g_count[:] = 0
             for j in range(g_in.shape[0]):

@@ -64,10 +64,10 @@ class TrainConfig:
     bc_epochs: int = param(8, "behaviour-cloning epochs over the demonstrations", low=1)
     bc_processes: int = param(
         0,
-        "processes that collect the warm start's demonstrations, forked while the envs and "
-        "the model are built (0 = one per CPU core this process may run on; 1 = in the "
-        "learner's process, after the model is built); the demonstrations are the same for "
-        "any value",
+        "processes that collect the warm start's demonstrations (and DAgger's), the first "
+        "ones forked while the envs and the model are built (0 = one per CPU core this "
+        "process may run on, recorded in bc.json; 1 = in the learner's process, after the "
+        "model is built); the demonstrations are the same for any value",
         low=0,
     )
     bc_demonstrator: str = param(
@@ -467,13 +467,15 @@ def train(
                     {
                         "demonstrator": cfg.bc_demonstrator,
                         "demo_steps": len(demo_act),
+                        "processes": cfg.demo_processes(),
                         "epochs": cfg.bc_epochs,
                         "dagger_iters": cfg.bc_dagger_iters,
                         "accuracy": acc[-1],
                         "accuracy_per_round": acc,
                         "seconds": {
-                            # from their start (with env_processes > 1 while the envs and the
-                            # model were built) to the last pair; how much of it training waited
+                            # from their start (with more than one process, while the envs
+                            # and the model were built) to the last pair; how much of it
+                            # training waited
                             "demonstrations": collect_s,
                             "waited_for_demonstrations": waited_s,
                             "cloning_and_dagger": clone_s,

@@ -15,6 +15,7 @@ from sango_policy.lattice_search import (
     GroupZones,
     Lattice,
     _group_zone_step,
+    _numpy_dot_fma,
     _sources,
     _zone_distances,
     search,
@@ -22,6 +23,8 @@ from sango_policy.lattice_search import (
 )
 from sango_policy.world import SangoWorld, WorldConfig
 from sango_sim.scenarios import get_scenario
+
+FMA = _numpy_dot_fma()
 
 
 def _reference(
@@ -133,14 +136,15 @@ def test_compiled_group_zones_equal_group_zones_step_by_step() -> None:
         n = lat.nodes.shape[0]
         none = np.full(len(pos), -1)
         labels, inside, _ = _group_zone_step(
-            lat.nodes, pos, cfg.eps_m, cfg.min_samples, none, np.zeros((0, n), bool), np.zeros(n)
-        )
+            lat.nodes, pos, cfg.eps_m, cfg.min_samples, none, np.zeros((0, n), bool), np.zeros(n),
+            FMA,
+        )  # fmt: skip
         for t in range(people.shape[0]):
             prev_members = zones.prev_members
             want_depth, want_in, want_before = zones.step(lat.nodes, people[t])
             depth = np.zeros(n)
             labels_t, got_in, got_before = _group_zone_step(
-                lat.nodes, people[t], cfg.eps_m, cfg.min_samples, labels, inside, depth
+                lat.nodes, people[t], cfg.eps_m, cfg.min_samples, labels, inside, depth, FMA
             )
             assert depth.tobytes() == (0.0 + want_depth).tobytes(), (trial, t)
             assert np.array_equal(got_in, want_in) and np.array_equal(got_before, want_before)
@@ -152,9 +156,11 @@ def test_compiled_group_zones_equal_group_zones_step_by_step() -> None:
 
 
 def test_compiled_zone_distances_equal_distances_to_hull() -> None:
-    """Bit for bit, on hulls of 1 to 7 points (coincident and collinear ones too), and within
-    the cap when one is given (inf only beyond it)."""
+    """Bit for bit, on hulls of 1 to 7 points (coincident, collinear and axis-aligned ones
+    too), and within the cap when one is given (beyond it only inf, or 0 where
+    distances_to_hull puts a far node inside: on the line of an axis-aligned row)."""
     rng = np.random.default_rng(3)
+    inside_far = 0
     for trial in range(2000):
         k = int(rng.integers(1, 8))
         pts = rng.normal(0.0, 1.0, (k, 2))
@@ -162,15 +168,38 @@ def test_compiled_zone_distances_equal_distances_to_hull() -> None:
             pts[:] = pts[0]
         elif trial % 5 == 1:
             pts = pts[0] + np.outer(np.arange(k), rng.normal(size=2))
+        elif trial % 5 == 2:  # a row along x or y: cross products exactly 0 on its line
+            pts[:, trial % 2] = pts[0, trial % 2]
         _, _, _, _, hull, _ = cluster_geometry(pts, np.zeros(k, np.int64), np.arange(k))
         nodes = rng.uniform(-4.0, 4.0, (60, 2))
+        nodes[:10, trial % 2] = pts[0, trial % 2]  # some nodes on that line
         want = distances_to_hull(nodes, hull)
         got = np.empty(60)
-        _zone_distances(nodes, hull, np.inf, got)
+        _zone_distances(nodes, hull, np.inf, FMA, got)
         assert got.tobytes() == want.tobytes(), trial
-        _zone_distances(nodes, hull, 1.5, got)
-        near = want <= 1.5
-        assert got[near].tobytes() == want[near].tobytes() and (got[~near] >= 1.5).all()
+        _zone_distances(nodes, hull, 1.5, FMA, got)
+        capped = got != want
+        assert (got[capped] == np.inf).all() and (want[capped] > 1.5).all(), trial
+        lo, hi = hull.min(axis=0) - 1.5, hull.max(axis=0) + 1.5
+        beyond = ((nodes < lo) | (nodes > hi)).any(axis=1)
+        inside_far += int((beyond & (want == 0.0)).sum())
+    assert inside_far  # nodes beyond the cap that distances_to_hull puts inside were compared
+
+
+def test_numpy_dot_rounding_is_known_here() -> None:
+    """Where this fails, numpy's BLAS rounds a 2-vector dot neither as FMA nor as two
+    roundings, and the predictive planner searches with numpy (slower, the same plans)."""
+    assert FMA is not None
+
+
+def test_a_one_node_lattice_and_a_large_crowd_go_to_numpys_search() -> None:
+    world = SangoWorld(get_scenario("env-1").config, WorldConfig(), seed=0)
+    world.reset(0)
+    full = Lattice.of(world.sim)
+    one = Lattice(full.nodes[:1], full.nb[:, :1] * 0, full.source[:, :1] * 0, full.at_goal[:1],
+                  full.geodesic_m[:1], (1, 1))  # fmt: skip
+    people = np.zeros((2, 9, 2))
+    assert search_compiled(one, 0, people, 0.25, None, people[0], None) is None
 
 
 def _window_in_numpy(lat: Lattice, start: int, radius: int) -> tuple[NDArray, NDArray]:
@@ -214,3 +243,68 @@ def test_windows_nearest_nodes_and_geodesics_equal_numpys(scenario: str) -> None
     )
     for xy in xs:
         assert full.node_of(xy) == int(np.argmin(np.hypot(*(full.nodes - xy).T)))
+
+
+def test_the_agent_plans_the_same_through_numpys_search(monkeypatch) -> None:
+    """The predictive agent's fallback (a crowd too large for the compiled DBSCAN) takes the
+    same moves as its compiled search, along its own episodes with groups."""
+    import sango_policy.lattice_search as ls
+    from sango_policy.agents.predictive import PredictiveAgent
+
+    def moves(world: SangoWorld) -> list[int]:
+        agent = PredictiveAgent(step_cost=0.25, groups=True)
+        out = []
+        for seed in range(2):
+            world.reset(seed)
+            agent.reset(world.sim)
+            for _ in range(25):
+                a = agent.act(world)
+                out.append(a)
+                info, _ = world.step(a)
+                if info.reached_goal or info.timeout:
+                    break
+        return out
+
+    world = SangoWorld(get_scenario("env-2").config, WorldConfig(), seed=0)
+    compiled = moves(world)
+    calls = []
+    monkeypatch.setattr(ls, "DENSE_MAX_N", -1)  # every crowd too large: numpy's search
+    monkeypatch.setattr(ls, "search", lambda *a, **k: calls.append(1) or search(*a, **k))
+    import sango_policy.agents.predictive as pred
+
+    monkeypatch.setattr(pred, "search", ls.search)
+    assert moves(world) == compiled and len(calls) == len(compiled)
+
+
+def test_a_flat_group_on_the_robots_row_is_priced_as_numpy_prices_it() -> None:
+    """Three people in a row along x (or y), level with the robot, 3 m away: their hull is
+    flat, and distances_to_hull puts every node on its line inside the zone, however far;
+    the compiled search must price those nodes so too."""
+    world = SangoWorld(get_scenario("env-1").config, WorldConfig(), seed=0)
+    world.reset(0)
+    full = Lattice.of(world.sim)
+    free = np.nonzero(np.isfinite(full.geodesic_m))[0]
+    rng = np.random.default_rng(5)
+    inside_far = 0
+    for k in rng.choice(free, 120):
+        lat, start = full.window(int(k), 3)
+        x0, y0 = lat.nodes[start]
+        off = np.sort(rng.uniform(-0.8, 0.8, 3)) + rng.choice([-3.0, 3.0])
+        along_x = bool(rng.integers(2))
+        pos = np.stack([x0 + off, np.full(3, y0)] if along_x else [np.full(3, x0), y0 + off], 1)
+        people = np.repeat(pos[None], 3, axis=0)
+        terminal = np.where(np.isfinite(lat.geodesic_m), lat.geodesic_m, np.inf)
+        want = _reference(lat, start, people, 0.25, True, pos, terminal)
+        got = search_compiled(lat, start, people, 0.25, GroupingConfig(), pos, terminal)
+        assert got is not None and got[0] == want[0] and got[1] == want[1], int(k)
+        cfg, n = GroupingConfig(), lat.nodes.shape[0]
+        want_depth, want_in, _ = GroupZones(cfg).step(lat.nodes, pos)
+        depth = np.zeros(n)
+        _, got_in, _ = _group_zone_step(
+            lat.nodes, pos, cfg.eps_m, cfg.min_samples, np.full(3, -1), np.zeros((0, n), bool),
+            depth, FMA,
+        )  # fmt: skip
+        assert depth.tobytes() == (0.0 + want_depth).tobytes() and np.array_equal(got_in, want_in)
+        far = np.abs(lat.nodes[:, 0 if along_x else 1] - (x0 if along_x else y0) - off[1]) > 2.5
+        inside_far += int((want_in[0] & far).sum())
+    assert inside_far  # nodes far along the row that distances_to_hull puts inside

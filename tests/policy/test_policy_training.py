@@ -1,11 +1,13 @@
 """Training end to end with a tiny budget: CSV, checkpoint, resume, plots, env processes."""
 
 import csv
+import os
 from pathlib import Path
 
 import pytest
 
 from sango_policy.training import TrainConfig, train
+from sango_sim.errors import ConfigError
 from sango_tools.plots import make_plots
 
 
@@ -62,7 +64,7 @@ def test_a_failure_before_ppo_leaves_no_process_behind(tmp_path, monkeypatch, fa
 
     owner = sango_policy.training if fails == "make_ppo" else sango_policy.pretrain
     monkeypatch.setattr(owner, fails, broken)
-    cfg = _tiny(env_processes=2, bc_demo_steps=200)
+    cfg = _tiny(env_processes=2, bc_processes=2, bc_demo_steps=200)
     with pytest.raises(RuntimeError, match=f"{fails} broke"):
         train(("cog-simple",), True, 128, 0, tmp_path / "r", cfg, progress=False)
     assert multiprocessing.active_children() == []
@@ -285,3 +287,11 @@ def test_torch_setup_changes_no_number() -> None:
         configure_torch()
     assert all(torch.equal(a, b) for a, b in zip(off, on, strict=True))
     assert len(set(off[0].tolist())) > 1  # the sample is not one action everywhere
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="Linux's CPU affinity")
+def test_demonstrations_take_the_cores_unless_told() -> None:
+    assert TrainConfig(bc_processes=3).demo_processes() == 3
+    assert TrainConfig().demo_processes() == len(os.sched_getaffinity(0))
+    with pytest.raises(ConfigError, match=r"train\.bc_processes"):
+        TrainConfig(bc_processes=-1)

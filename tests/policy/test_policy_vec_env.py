@@ -10,7 +10,6 @@ from sango_policy.env import SangoEnv
 from sango_policy.errors import PolicyError
 from sango_policy.training import TrainConfig
 from sango_policy.vec_env import ShardedVecEnv, WorkerError
-from sango_sim.errors import ConfigError
 
 
 def _fns(n: int) -> list:
@@ -166,12 +165,3 @@ def test_a_dead_helper_is_a_worker_error_and_close_still_works() -> None:
         sh.step(np.zeros(3, int))
     sh.close()
     assert not any(p.is_alive() for p in sh._procs)
-
-
-def test_demonstrations_take_the_cores_unless_told() -> None:
-    import os
-
-    assert TrainConfig(bc_processes=3).demo_processes() == 3
-    assert TrainConfig().demo_processes() == len(os.sched_getaffinity(0))
-    with pytest.raises(ConfigError, match=r"train\.bc_processes"):
-        TrainConfig(bc_processes=-1)

@@ -13,8 +13,8 @@
 # share, the warm start's parts (bc.json), and the sha256 of the final model's policy.pth and
 # policy.optimizer.pth (the same at both commits when training is unchanged).
 # CONFIG (default: none, the default configuration) is a training config both sides run with,
-# e.g. CONFIG=docs/bench/social-two-processes.yaml (the shipped models' predictive warm start,
-# envs and demonstrations in two processes).
+# e.g. CONFIG=docs/results/social/social.yaml (the shipped models' recipe: the predictive warm
+# start) or CONFIG=docs/bench/social-two-processes.yaml (the same, envs in two processes).
 set -euo pipefail
 REV="${1:?revision}"
 ROUNDS="${2:?rounds}"

@@ -66,8 +66,8 @@ class TrainConfig:
         0,
         "processes that collect the warm start's demonstrations (and DAgger's), the first "
         "ones forked while the envs and the model are built (0 = one per CPU core this "
-        "process may run on, recorded in bc.json; 1 = in the learner's process, after the "
-        "model is built); the demonstrations are the same for any value",
+        "process may run on, at most 8, recorded in bc.json; 1 = in the learner's process, "
+        "after the model is built); the demonstrations are the same for any value",
         low=0,
     )
     bc_demonstrator: str = param(
@@ -104,13 +104,15 @@ class TrainConfig:
 
     def demo_processes(self) -> int:
         """The processes that collect the demonstrations: ``bc_processes``, or for 0 the CPU
-        cores this process may run on."""
+        cores this process may run on, at most 8 (each is a fork of this process: a container
+        may see a host's many cores without the right to use them)."""
         if self.bc_processes:
             return self.bc_processes
         try:
-            return max(1, len(os.sched_getaffinity(0)))
+            cores = len(os.sched_getaffinity(0))
         except AttributeError:  # not on Linux
-            return max(1, os.cpu_count() or 1)
+            cores = os.cpu_count() or 1
+        return max(1, min(cores, 8))
 
     def __post_init__(self) -> None:
         validate_fields(self, "train.")

@@ -292,6 +292,6 @@ def test_torch_setup_changes_no_number() -> None:
 @pytest.mark.skipif(not hasattr(os, "sched_getaffinity"), reason="Linux's CPU affinity")
 def test_demonstrations_take_the_cores_unless_told() -> None:
     assert TrainConfig(bc_processes=3).demo_processes() == 3
-    assert TrainConfig().demo_processes() == len(os.sched_getaffinity(0))
+    assert TrainConfig().demo_processes() == min(len(os.sched_getaffinity(0)), 8)
     with pytest.raises(ConfigError, match=r"train\.bc_processes"):
         TrainConfig(bc_processes=-1)

@@ -81,14 +81,18 @@ def test_whole_stack_warmup_covers_training_and_evaluation_paths() -> None:
     from sango_policy.world import SangoWorld, WorldConfig
     from sango_tools.warmup import KERNEL_MODULES, warm_up
 
+    from sango_policy.agents.predictive import PredictiveAgent
+
     modules = [importlib.import_module(m) for m in KERNEL_MODULES]
     warm_up()
     after = signatures(modules)
     for grouping in (True, False):  # the default observation, with and without groups
         for name in ("env-1", "cog-complex", "world-1"):
             world = SangoWorld(get_scenario(name).config, WorldConfig(grouping=grouping), seed=2)
+            planner = PredictiveAgent(groups=grouping)  # the predictive warm start's pairs
+            planner.reset(world.sim)
             for k in range(10):
-                world.step(k % 9)
+                world.step(planner.act(world) if k % 2 else k % 9)
                 world.observe()
             summarise([world.stats])
     assert signatures(modules) == after

@@ -67,7 +67,7 @@ class PredictiveAgent:
         found = search_compiled(
             lat, start, people, self.step_cost, _ZONES if self.groups else None, pos, terminal,
         )  # fmt: skip
-        if found is None:  # too many people in view for the compiled DBSCAN: numpy's search
+        if found is None:  # a case search_compiled declines (too many people): numpy's search
             zones = GroupZones(_ZONES) if self.groups else None
             if zones is not None:
                 zones.step(lat.nodes, pos)  # the clusters now, for the entry count

@@ -84,7 +84,7 @@ class GoalPath:
         return float(self.field.dist[r, c]) * self.grid.resolution_m
 
     def geodesics_m(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
-        """`geodesic_m` of every (n, 2) point: the same cells (``int()`` truncates as
+        """`geodesic_m` of every finite (n, 2) point: the same cells (``int()`` truncates as
         ``astype`` does) and the same products."""
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         c = np.clip((pts[:, 0] / self._res).astype(np.int64), 0, self._cols - 1)

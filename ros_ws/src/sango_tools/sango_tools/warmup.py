@@ -27,6 +27,7 @@ KERNEL_MODULES = (
     "sango_grouping.dbscan",
     "sango_policy.metrics",
     "sango_policy.observation",
+    "sango_policy.lattice_search",
 )
 """The modules holding cached kernels (tests/sim/test_sim_warmup.py checks the list)."""
 
@@ -63,6 +64,14 @@ def warm_up(names: Iterable[str] | None = None, steps: int = STEPS, seed: int = 
 
     world = SangoWorld(get_scenario("env-1").config, cfg, seed=seed)
     WaypointAgent().act(world)
+    # The predictive planner (the shipped models' demonstrator): its compiled search, window,
+    # nearest node and the probe of numpy's dot rounding, with and without group zones.
+    from sango_policy.agents.predictive import PredictiveAgent
+
+    for groups in (True, False):
+        agent = PredictiveAgent(groups=groups)
+        agent.reset(world.sim)
+        world.step(agent.act(world))
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -77,11 +77,10 @@ def test_sim_warmup_reaches_every_simulator_kernel() -> None:
 
 
 def test_whole_stack_warmup_covers_training_and_evaluation_paths() -> None:
+    from sango_policy.agents.predictive import PredictiveAgent
     from sango_policy.metrics import summarise
     from sango_policy.world import SangoWorld, WorldConfig
     from sango_tools.warmup import KERNEL_MODULES, warm_up
-
-    from sango_policy.agents.predictive import PredictiveAgent
 
     modules = [importlib.import_module(m) for m in KERNEL_MODULES]
     warm_up()

@@ -72,6 +72,23 @@ def make_executor(kind: str) -> Any:
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
 
 
+def interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` comes of a Ctrl-C (KeyboardInterrupt in its chain of causes).
+
+    A SIGINT that arrives while a callback is inside a numba kernel raises KeyboardInterrupt
+    as the kernel returns, and CPython reports that as a SystemError ("returned a result
+    with an exception set") caused by the KeyboardInterrupt; rclpy's own SIGINT handling may
+    not have shut the context down yet, so ``rclpy.ok()`` alone does not tell."""
+    seen: set[int] = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ or e.__context__
+    return False
+
+
 def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None = None) -> int:
     """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
 
@@ -101,11 +118,11 @@ def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None =
         rclpy.logging.get_logger(name).error(f"error: {exc}")
         sys.stderr.flush()
         code = 2
-    except Exception:
-        if rclpy.ok():
+    except Exception as exc:
+        if rclpy.ok() and not interrupted(exc):
             raise
-        # Shutdown (SIGINT, SIGTERM) raced with a callback that was still publishing: a
-        # normal stop, not a failure.
+        # Shutdown (SIGINT, SIGTERM) raced with a callback that was still publishing, or
+        # Ctrl-C came during a compiled call: a normal stop, not a failure.
     finally:
         if node is not None:
             node.destroy_node()

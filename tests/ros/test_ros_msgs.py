@@ -287,3 +287,29 @@ def test_conversions_and_node_observation_import_without_rclpy() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
+
+
+def test_a_ctrl_c_inside_a_compiled_call_is_a_stop_not_a_crash() -> None:
+    """SIGINT while a node's callback is inside a numba kernel surfaces as a SystemError
+    caused by KeyboardInterrupt (the sim node's exit 1 at a demo's stop); run_node must see
+    it as Ctrl-C. Reproduced in a child process, which signals itself mid-kernel."""
+    code = (
+        "import os, signal, threading\n"
+        "import numpy as np\n"
+        "from numba import njit\n"
+        "from sango_msgs_py.runtime import interrupted\n"
+        "@njit(nogil=True)\n"
+        "def busy(n):\n"
+        "    s = 0.0\n"
+        "    for i in range(n):\n"
+        "        s += (i % 7) * 1e-9\n"
+        "    return np.zeros(3), s\n"
+        "busy(10)\n"
+        "threading.Timer(0.05, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
+        "try:\n"
+        "    busy(1_000_000_000)\n"  # about 1 s here: the signal comes mid-kernel
+        "except BaseException as exc:\n"
+        "    print(type(exc).__name__, interrupted(exc), interrupted(SystemError('other')))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.split() == ["SystemError", "True", "False"], out.stdout + out.stderr

@@ -10,6 +10,7 @@ zones, x2) plus a cost per step. The deployable planner is
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -415,25 +416,20 @@ def _fma_dots(e: np.ndarray) -> np.ndarray:
     return out
 
 
-_DOT_FMA: list[bool | None] = []
-
-
+@functools.cache
 def _numpy_dot_fma() -> bool | None:
     """How numpy's ``e @ e`` of a 2-vector rounds here (the BLAS numpy's wheel picked for this
     CPU): True as ``fma(e1, e1, e0 * e0)`` (OpenBLAS's kernels for CPUs with FMA), False as
     ``e0 * e0 + e1 * e1`` rounded twice, None as neither (the compiled search then declines
     group zones). Probed once, on 4,000 random vectors of mixed scales."""
-    if not _DOT_FMA:
-        rng = np.random.default_rng(0)
-        e = rng.normal(size=(4000, 2)) * rng.choice([1e-3, 1.0, 1e3], (4000, 1))
-        dots = np.array([float(v @ v) for v in e])
-        if np.array_equal(dots, _fma_dots(e)):
-            _DOT_FMA.append(True)
-        elif np.array_equal(dots, e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]):
-            _DOT_FMA.append(False)
-        else:
-            _DOT_FMA.append(None)
-    return _DOT_FMA[0]
+    rng = np.random.default_rng(0)
+    e = rng.normal(size=(4000, 2)) * rng.choice([1e-3, 1.0, 1e3], (4000, 1))
+    dots = np.array([float(v @ v) for v in e])
+    if np.array_equal(dots, _fma_dots(e)):
+        return True
+    if np.array_equal(dots, e[:, 0] * e[:, 0] + e[:, 1] * e[:, 1]):
+        return False
+    return None
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

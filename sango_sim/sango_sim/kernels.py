@@ -696,16 +696,23 @@ def people_ranges(
 
 @njit(cache=True, nogil=True)
 def flow_field(
-    free: np.ndarray, cost: np.ndarray, dest: int, offs: np.ndarray, steps: np.ndarray
+    free: np.ndarray,
+    cost: np.ndarray,
+    dest: int,
+    offs: np.ndarray,
+    steps: np.ndarray,
+    node: np.ndarray,
+    link: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Backward Dijkstra from ``dest`` on the 8-connected free grid without corner cutting
     (edge weight = step length x mean cell cost; costs must be > 0), and each cell's optimal
     next cell: the neighbour minimising dist + weight, first in ``offs`` order on ties.
     Unreachable cells keep dist inf and point to themselves.
 
-    The grid is copied into a flat array with a ring of blocked cells around it, so testing
-    whether a move exists is three lookups without bounds checks (twice as fast as indexing
-    the grid with its bounds checks, same result).
+    The search runs on the grid padded with a ring of blocked cells (:func:`pad_grid`), so
+    testing whether a move exists is three lookups without bounds checks, and a cell's
+    neighbours are fixed offsets from its own index. The answer is copied back to the
+    grid's own flat indices at the end (:func:`unpad_field`).
 
     Cells are settled from a bucket queue (buckets a quarter of the lightest edge wide)
     instead of a binary heap when the weights allow one of bounded size: no edge leaves a
@@ -713,55 +720,102 @@ def flow_field(
     they come. Both give the same result bit for bit: each distance is the least of
     dist + weight over the cell's moves (the fixpoint, which is unique with positive
     weights), and each next cell the first move reaching that least, all of which were
-    settled in an earlier bucket (or, in the heap, popped earlier)."""
+    settled in an earlier bucket (or, in the heap, popped earlier).
+
+    ``node`` and ``link`` are the bucket queue's entries, int64 arrays of at least
+    ``8 * (rows + 2) * (cols + 2) + 1`` (their contents are not read): the caller keeps them
+    from call to call. A fresh pair each call cost about a sixth of a robot's goal field on
+    a blueprint's grid, in page faults on memory touched for the first time
+    (docs/PERFORMANCE.md)."""
     rows, cols = free.shape
-    n = rows * cols
-    dist = np.full(n, np.inf)
-    done = np.zeros(n, dtype=np.bool_)
-    dist[dest] = 0.0
-    nxt = np.arange(n)
     if not free[dest // cols, dest % cols]:
-        return dist, nxt  # a blocked destination is reachable from nowhere
+        # A blocked destination is reachable from nowhere.
+        dist = np.full(rows * cols, np.inf)
+        dist[dest] = 0.0
+        return dist, np.arange(rows * cols)
+    ring, pcost, lo, hi = pad_grid(free, cost)
     rcols = cols + 2
-    ring = np.zeros((rows + 2) * rcols, dtype=np.bool_)
-    lo = np.inf
-    hi = 0.0
-    for r in range(rows):
-        for c in range(cols):
-            ring[(r + 1) * rcols + c + 1] = free[r, c]
-            if free[r, c]:
-                lo = min(lo, cost[r, c])
-                hi = max(hi, cost[r, c])
-    flat_cost = cost.ravel()
-    # Per move, flat offsets in the grid of the target cell, and in the ring of the target
-    # and of the two cells a diagonal must not cut: (r + dr, c) and (r, c + dc). For a
-    # straight move those two are the cell itself and the target, free either way.
-    to_cell = offs[:, 0] * cols + offs[:, 1]
+    # Per move, offsets in the padded grid of the target cell and of the two cells a
+    # diagonal must not cut: (r + dr, c) and (r, c + dc). For a straight move those two are
+    # the cell itself and the target, free either way.
     to_ring = offs[:, 0] * rcols + offs[:, 1]
     side_r = offs[:, 0] * rcols
     side_c = offs[:, 1].copy()
+    n_pad = ring.shape[0]
+    dist = np.full(n_pad, np.inf)
+    done = np.zeros(n_pad, dtype=np.bool_)
+    nxt = np.arange(n_pad)
+    pdest = (dest // cols + 1) * rcols + dest % cols + 1
+    dist[pdest] = 0.0
+    # With every cost 1 an edge weighs its step: steps * 0.5 * (1.0 + 1.0) is steps exactly.
+    unit = lo == 1.0 and hi == 1.0
     # Every edge weighs within [w_lo, w_hi]; buckets of w_lo / 4 put the cells an edge
     # reaches at least two buckets on, and a ring of w_hi / width + 3 buckets holds every
-    # key the queue can hold at once (from the current one to w_hi beyond it).
+    # key the queue can hold at once (from the current one to w_hi beyond it); the ring is
+    # the next power of two, so a bucket's slot is a mask.
     w_lo = np.min(steps) * 0.5 * (lo + lo)
     w_hi = np.max(steps) * 0.5 * (hi + hi)
     width = 0.25 * w_lo
     if width > 0 and w_hi / width < MAX_BUCKETS:
+        n_buckets = 1
+        while n_buckets < int(w_hi / width) + 3:
+            n_buckets *= 2
         _settle_buckets(
-            dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps, dest,
-            cols, rcols, width, int(w_hi / width) + 3,
+            dist, done, nxt, ring, pcost, to_ring, side_r, side_c, steps, pdest, unit, width,
+            n_buckets, node, link,
         )  # fmt: skip
     else:
-        _settle_heap(
-            dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps, dest,
-            cols, rcols,
-        )  # fmt: skip
-    return dist, nxt
+        _settle_heap(dist, done, nxt, ring, pcost, to_ring, side_r, side_c, steps, pdest, unit)
+    return unpad_field(dist, nxt, rows, cols)
 
 
 MAX_BUCKETS = 4096
 """flow_field's bucket ring holds at most this many buckets; weights spread wider than that
 (costs more than ~500 times apart) go through the binary heap instead."""
+
+
+@njit(cache=True, nogil=True)
+def pad_grid(free: np.ndarray, cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """``free`` with a ring of blocked cells around it, flat ((rows + 2) * (cols + 2)), and
+    ``cost`` in the same layout (1.0 outside the free cells, which no search reads); the
+    least and greatest cost of a free cell (inf and 0.0 when none is free)."""
+    rows, cols = free.shape
+    rcols = cols + 2
+    ring = np.zeros((rows + 2) * rcols, dtype=np.bool_)
+    pcost = np.ones((rows + 2) * rcols)
+    lo = np.inf
+    hi = 0.0
+    for r in range(rows):
+        base = (r + 1) * rcols + 1
+        for c in range(cols):
+            if free[r, c]:
+                x = cost[r, c]
+                ring[base + c] = True
+                pcost[base + c] = x
+                lo = min(lo, x)
+                hi = max(hi, x)
+    return ring, pcost, lo, hi
+
+
+@njit(cache=True, nogil=True)
+def unpad_field(
+    dist: np.ndarray, nxt: np.ndarray, rows: int, cols: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """A search's distances and next cells on the padded grid (:func:`pad_grid`) as the
+    grid's own: flat (rows * cols) arrays, next cells as the grid's flat indices (a cell
+    pointing to itself still does)."""
+    rcols = cols + 2
+    out_d = np.empty(rows * cols)
+    out_n = np.empty(rows * cols, dtype=np.int64)
+    for r in range(rows):
+        base = (r + 1) * rcols + 1
+        for c in range(cols):
+            i = base + c
+            f = r * cols + c
+            out_d[f] = dist[i]
+            j = nxt[i]
+            out_n[f] = f if j == i else (j // rcols - 1) * cols + (j % rcols - 1)
+    return out_d, out_n
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -772,30 +826,29 @@ def _relax(
     done: np.ndarray,
     nxt: np.ndarray,
     ring: np.ndarray,
-    flat_cost: np.ndarray,
-    to_cell: np.ndarray,
+    cost: np.ndarray,
     to_ring: np.ndarray,
     side_r: np.ndarray,
     side_c: np.ndarray,
     steps: np.ndarray,
     dest: int,
-    cols: int,
-    rcols: int,
+    unit: bool,
     improved: np.ndarray,
 ) -> int:
-    """Settle ``u`` at distance ``d``: its next cell is the settled neighbour minimising
-    dist + weight (every neighbour that can achieve dist[u] is settled by now, since weights
-    are positive), first in offs order on ties; the unsettled neighbours it brings closer go
-    into ``improved`` (their count is returned)."""
+    """Settle padded cell ``u`` at distance ``d``: its next cell is the settled neighbour
+    minimising dist + weight (every neighbour that can achieve dist[u] is settled by now,
+    since weights are positive), first in offs order on ties; the unsettled neighbours it
+    brings closer go into ``improved`` (their count is returned). ``unit``: every cost is
+    1.0, so an edge weighs its step."""
     done[u] = True
-    ru = u + 2 * (u // cols) + rcols + 1  # u's index in the ring
     best = np.inf
     m = 0
-    for k in range(to_cell.shape[0]):
-        if not (ring[ru + to_ring[k]] and ring[ru + side_r[k]] and ring[ru + side_c[k]]):
+    cu = cost[u]
+    for k in range(to_ring.shape[0]):
+        v = u + to_ring[k]
+        if not (ring[v] and ring[u + side_r[k]] and ring[u + side_c[k]]):
             continue
-        v = u + to_cell[k]
-        w = steps[k] * 0.5 * (flat_cost[u] + flat_cost[v])
+        w = steps[k] if unit else steps[k] * 0.5 * (cu + cost[v])
         if done[v]:
             if u != dest and dist[v] + w < best:
                 best = dist[v] + w
@@ -815,25 +868,24 @@ def _settle_heap(
     done: np.ndarray,
     nxt: np.ndarray,
     ring: np.ndarray,
-    flat_cost: np.ndarray,
-    to_cell: np.ndarray,
+    cost: np.ndarray,
     to_ring: np.ndarray,
     side_r: np.ndarray,
     side_c: np.ndarray,
     steps: np.ndarray,
     dest: int,
-    cols: int,
-    rcols: int,
+    unit: bool,
 ) -> None:
     """flow_field's settling from a binary heap of (key, node), lazy deletion: at most one
-    entry per improved edge, so 8 per cell bounds it."""
+    entry per improved edge, so 8 per cell bounds it. Every array is in the padded layout
+    (:func:`pad_grid`)."""
     n = dist.shape[0]
     hkey = np.empty(8 * n + 1)
     hnode = np.empty(8 * n + 1, dtype=np.int64)
     hkey[0] = 0.0
     hnode[0] = dest
     size = 1
-    improved = np.empty(to_cell.shape[0], dtype=np.int64)
+    improved = np.empty(to_ring.shape[0], dtype=np.int64)
     while size:
         d = hkey[0]
         u = hnode[0]
@@ -842,8 +894,8 @@ def _settle_heap(
         if done[u]:
             continue
         m = _relax(
-            u, d, dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c, steps,
-            dest, cols, rcols, improved,
+            u, d, dist, done, nxt, ring, cost, to_ring, side_r, side_c, steps, dest, unit,
+            improved,
         )  # fmt: skip
         for q in range(m):
             v = improved[q]
@@ -857,35 +909,40 @@ def _settle_buckets(
     done: np.ndarray,
     nxt: np.ndarray,
     ring: np.ndarray,
-    flat_cost: np.ndarray,
-    to_cell: np.ndarray,
+    cost: np.ndarray,
     to_ring: np.ndarray,
     side_r: np.ndarray,
     side_c: np.ndarray,
     steps: np.ndarray,
     dest: int,
-    cols: int,
-    rcols: int,
+    unit: bool,
     width: float,
     n_buckets: int,
+    node: np.ndarray,
+    link: np.ndarray,
 ) -> None:
-    """flow_field's settling from a ring of ``n_buckets`` buckets of ``width``, each a linked
-    list of cells (a cell is in the bucket of every distance it was given that fell in a new
-    bucket; entries of settled cells are skipped). A cell is settled at its current
-    distance, which is final once its bucket comes up."""
-    n = dist.shape[0]
+    """flow_field's settling from a ring of ``n_buckets`` (a power of two) buckets of
+    ``width``, each a linked list of cells (a cell is in the bucket of every distance it
+    was given that fell in a new bucket; entries of settled cells are skipped). A cell is
+    settled at its current distance, which is final once its bucket comes up. Every array
+    is in the padded layout (:func:`pad_grid`). The entries go in ``node`` (the cell) and
+    ``link`` (the next entry of its bucket), each of at least 8 * padded cells + 1: one per
+    improved edge."""
+    if node.shape[0] <= 8 * dist.shape[0] or link.shape[0] <= 8 * dist.shape[0]:
+        raise ValueError("flow_field: node and link need 8 * padded cells + 1 entries")
+    if n_buckets < 1 or n_buckets & (n_buckets - 1):
+        raise ValueError("flow_field: the bucket ring's size must be a power of two")
+    mask = n_buckets - 1
     head = np.full(n_buckets, -1, dtype=np.int64)
-    node = np.empty(8 * n + 1, dtype=np.int64)
-    link = np.empty(8 * n + 1, dtype=np.int64)
     node[0] = dest
     link[0] = -1
     head[0] = 0
     used = 1
     pending = 1
-    improved = np.empty(to_cell.shape[0], dtype=np.int64)
+    improved = np.empty(to_ring.shape[0], dtype=np.int64)
     b = 0  # the bucket being emptied: distances in [b * width, (b + 1) * width)
     while pending:
-        slot = b % n_buckets
+        slot = b & mask
         e = head[slot]
         if e < 0:
             b += 1
@@ -896,12 +953,12 @@ def _settle_buckets(
         if done[u]:
             continue
         m = _relax(
-            u, dist[u], dist, done, nxt, ring, flat_cost, to_cell, to_ring, side_r, side_c,
-            steps, dest, cols, rcols, improved,
+            u, dist[u], dist, done, nxt, ring, cost, to_ring, side_r, side_c, steps, dest,
+            unit, improved,
         )  # fmt: skip
         for q in range(m):
             v = improved[q]
-            s = int(dist[v] / width) % n_buckets
+            s = int(dist[v] / width) & mask
             node[used] = v
             link[used] = head[s]
             head[s] = used

@@ -80,28 +80,30 @@ def _settle_both(
     """flow_field's settling through the heap and through the buckets on the same input."""
     rows, cols = free.shape
     rcols = cols + 2
-    ring = np.zeros((rows + 2, rcols), dtype=bool)
-    ring[1:-1, 1:-1] = free
-    ring = ring.ravel()
-    to_cell = _OFFS[:, 0] * cols + _OFFS[:, 1]
+    ring, pcost, lo, hi = kernels.pad_grid(free, cost)
     to_ring = _OFFS[:, 0] * rcols + _OFFS[:, 1]
     side_r = _OFFS[:, 0] * rcols
     side_c = _OFFS[:, 1].copy()
-    lo, hi = cost[free].min(), cost[free].max()
     width = 0.25 * (_STEP.min() * 0.5 * (lo + lo))
-    n_buckets = int((_STEP.max() * 0.5 * (hi + hi)) / width) + 3
+    n_buckets = 1 << int((_STEP.max() * 0.5 * (hi + hi)) / width + 3).bit_length()
+    pdest = (dest // cols + 1) * rcols + dest % cols + 1
+    unit = bool(lo == 1.0 and hi == 1.0)
     out = []
     for heap in (True, False):
-        dist = np.full(rows * cols, np.inf)
-        dist[dest] = 0.0
-        done = np.zeros(rows * cols, dtype=bool)
-        nxt = np.arange(rows * cols)
-        args = (dist, done, nxt, ring, cost.ravel(), to_cell, to_ring, side_r, side_c, _STEP)
+        dist = np.full(len(ring), np.inf)
+        dist[pdest] = 0.0
+        done = np.zeros(len(ring), dtype=bool)
+        nxt = np.arange(len(ring))
+        args = (dist, done, nxt, ring, pcost, to_ring, side_r, side_c, _STEP, pdest, unit)
         if heap:
-            kernels._settle_heap(*args, dest, cols, rcols)
+            kernels._settle_heap(*args)
         else:
-            kernels._settle_buckets(*args, dest, cols, rcols, width, n_buckets)
-        out.append((dist, nxt))
+            # Stale entries from an earlier search must not matter: the queue starts full
+            # of garbage.
+            node = np.full(8 * len(ring) + 1, 7, dtype=np.int64)
+            link = np.full(8 * len(ring) + 1, 3, dtype=np.int64)
+            kernels._settle_buckets(*args, width, n_buckets, node, link)
+        out.append(kernels.unpad_field(dist, nxt, rows, cols))
     return out[0], out[1]
 
 
@@ -522,3 +524,22 @@ def test_the_compiled_crowd_steps_cache_goes_stale_with_its_callees() -> None:
     stamp = cs.crowd_step._cache._cache_file._source_stamp
     deps = [hashlib.sha256(Path(m.__file__).read_bytes()).digest() for m in (kernels, rvo2)]
     assert stamp[1] == tuple(deps)
+
+
+def test_flow_field_refuses_a_queue_too_short_or_a_ring_not_a_power_of_two() -> None:
+    """The bucket queue's entries come from the caller: too few would write past them."""
+    free = np.ones((4, 5), dtype=bool)
+    ring, pcost, _, _ = kernels.pad_grid(free, np.ones((4, 5)))
+    to_ring = _OFFS[:, 0] * 7 + _OFFS[:, 1]
+    args = (
+        np.zeros(len(ring)), np.zeros(len(ring), dtype=bool), np.arange(len(ring)), ring, pcost,
+        to_ring, _OFFS[:, 0] * 7, _OFFS[:, 1].copy(), _STEP, 8, True, 0.25,
+    )  # fmt: skip
+    short = np.empty(8 * len(ring), dtype=np.int64)
+    enough = np.empty(8 * len(ring) + 1, dtype=np.int64)
+    with pytest.raises(ValueError, match="8 \\* padded cells"):
+        kernels._settle_buckets(*args, 8, short, enough)
+    with pytest.raises(ValueError, match="power of two"):
+        kernels._settle_buckets(*args, 12, enough, enough.copy())
+    with pytest.raises(ValueError, match="8 \\* padded cells"):
+        kernels.flow_field(free, np.ones((4, 5)), 3, _OFFS, _STEP, short, enough)

@@ -128,6 +128,11 @@ class TrainConfig:
             )
 
 
+RUN_FILES = ("run.json", "episodes.csv", "checkpoint.zip", "model.zip")
+"""What a run directory holds once its PPO has started: a new run (not a resume) refuses a
+directory with any of them, since its episode log would be appended to another run's."""
+
+
 class _EpisodeLogger:
     """Writes one CSV row per finished episode (the paper's training curves come from it)."""
 
@@ -145,7 +150,9 @@ class _EpisodeLogger:
 
     def __init__(self, path: Path) -> None:
         new = not path.exists()
-        self.f = path.open("a", newline="")
+        # Line-buffered: every episode's row is in the file once written, so `sango plots`
+        # reads a run that is still training, or one that was killed, up to its last episode.
+        self.f = path.open("a", newline="", buffering=1)
         self.w = csv.writer(self.f)
         if new:
             self.w.writerow(self.FIELDS)
@@ -350,9 +357,23 @@ def train(
     loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
     t_start = time.perf_counter()
     cfg = cfg or TrainConfig()
+    if out.exists() and not out.is_dir():
+        raise PolicyError(f"{out}: exists and is not a directory (the run directory)")
+    if resume is None:
+        held = [f for f in RUN_FILES if (out / f).exists()]
+        if held:
+            raise PolicyError(
+                f"{out} already holds a training run ({', '.join(held)}): continue it with "
+                "resume (--resume), or give another run directory"
+            )
     out.mkdir(parents=True, exist_ok=True)
     if resume is not None and (resume / "run.json").is_file():
-        recorded_run = json.loads((resume / "run.json").read_text())
+        try:
+            recorded_run = json.loads((resume / "run.json").read_text())
+            if not isinstance(recorded_run, dict):
+                raise ValueError("not a JSON object")
+        except (OSError, UnicodeDecodeError, ValueError) as exc:
+            raise PolicyError(f"{resume / 'run.json'}: not a run record ({exc})") from None
         if reward is None and recorded_run.get("reward"):
             reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
         if sim_overrides is None:

@@ -295,3 +295,37 @@ def test_demonstrations_take_the_cores_unless_told() -> None:
     assert TrainConfig().demo_processes() == min(len(os.sched_getaffinity(0)), 8)
     with pytest.raises(ConfigError, match=r"train\.bc_processes"):
         TrainConfig(bc_processes=-1)
+
+
+def test_a_new_run_refuses_a_directory_holding_one_and_a_bad_record(tmp_path) -> None:
+    """Training into a run directory without resuming it would append to the other run's
+    episode log: refused, naming it. A resume whose run.json is not a record says so."""
+    from sango_policy.errors import PolicyError
+
+    held = tmp_path / "held"
+    held.mkdir()
+    (held / "episodes.csv").write_text("timesteps\n16\n")
+    with pytest.raises(PolicyError, match=r"held already holds a training run \(episodes.csv\)"):
+        train(("cog-simple",), True, 64, 0, held, _tiny(bc_demo_steps=0), progress=False)
+    assert (held / "episodes.csv").read_text() == "timesteps\n16\n"
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "run.json").write_text("{bad")
+    with pytest.raises(PolicyError, match=r"run.json: not a run record"):
+        train(("cog-simple",), True, 64, 0, bad, _tiny(), resume=bad, progress=False)
+
+
+def test_plots_read_a_log_cut_off_mid_row(tmp_path) -> None:
+    """A run still training (or killed) may end in half a row: the complete rows plot."""
+    from sango_tools.plots import _read
+
+    path = tmp_path / "episodes.csv"
+    head = "timesteps,scenario,return,steps,success,discomfort,group_intrusion_pct,"
+    path.write_text(
+        head + "dynamic_collision_pct,wall_s\n"
+        "16,cog-simple,1.5,16,1,0.1,0.0,0.0,0.4\n"
+        "40,cog-simple,2.5,24,0,0.2,1.0,0.0,0.9\n"
+        "56,cog-simpl"
+    )
+    cols = _read(path)
+    assert cols["timesteps"].tolist() == [16.0, 40.0]

@@ -5,8 +5,10 @@ bug with its traceback (exit 1)."""
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -121,3 +123,69 @@ def test_a_bug_exits_1_with_a_traceback() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 1 and "Traceback" in out.stderr and "ZeroDivisionError" in out.stderr
+
+
+def _bad_outputs(tmp: Path) -> list[tuple[tuple[str, ...], dict[str, str], str]]:
+    """(argv, extra environment, the flag or value the one error line must name)."""
+    a_dir, a_file = tmp / "adir", tmp / "afile"
+    a_dir.mkdir()
+    a_file.write_text("x")
+    (tmp / "list.json").write_text("[1, 2]")
+    (tmp / "obj.json").write_text('{"a": 1}')
+    ev = ("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", "greedy")
+    rd = ("render", "--scenario", "cog-simple", "--policy", "greedy")
+    return [
+        ((*ev, "--json", str(a_dir)), {}, "--json"),
+        ((*ev, "--json", "/proc/sango-test.json"), {}, "--json"),
+        ((*ev, "--trajectories", str(a_dir)), {}, "--trajectories"),
+        ((*ev, "--seed", "-1"), {}, "--seed"),
+        ((*rd, "--out", str(tmp / "d.gif"), "--max-steps", "0"), {}, "--max-steps"),
+        ((*rd, "--out", str(tmp / "x.gif"), "--seed", "-1"), {}, "--seed"),
+        (("train", "--scenario", ",", "--steps", "10", "--out", str(tmp / "r")), {}, "--scenario"),
+        (("train", "--scenario", "cog-simple", "--out", str(a_file)), {}, "--out"),
+        (("train", "--scenario", "cog-simple", "--seed", "-2", "--out", str(tmp / "r")), {},
+         "--seed"),
+        (("bench", "sim", "--steps", "10", "--json", str(tmp / "nodir" / "x.json")), {}, "--json"),
+        (("report", str(tmp / "list.json")), {}, "list.json: not an eval JSON"),
+        (("report", str(tmp / "obj.json")), {}, "obj.json: not an eval JSON"),
+        (("plots", "--logs", str(tmp), "--out", str(a_file)), {}, "--out"),
+        (("topic", "list", "--wait-s", "-1"), {}, "--wait-s"),
+        (("topic", "list", "--wait-s", "1"), {"ROS_DOMAIN_ID": "abc"}, "ROS_DOMAIN_ID"),
+        (("record", "--out", str(tmp / "bag"), "--duration-s", "1"), {"ROS_DOMAIN_ID": "abc"},
+         "ROS_DOMAIN_ID"),
+        (("demo", "--episodes", "1", "--json", str(a_dir)), {}, "--json"),
+        (("demo", "--episodes", "1", "--seed", "-1"), {}, "--seed"),
+        (("demo", "--episodes", "1", "--timeout-s", "-5"), {}, "--timeout-s"),
+    ]  # fmt: skip
+
+
+def test_bad_outputs_and_values_are_refused_before_any_work(tmp_path: Path) -> None:
+    """A path that cannot be written, a negative seed, a count of nothing: one error line
+    naming it, exit 2, before the command runs (an eval's result is not computed and then
+    lost), and no file left behind."""
+    before = None
+    for argv, env, needle in _bad_outputs(tmp_path):
+        if before is None:
+            before = sorted(p.name for p in tmp_path.rglob("*"))
+        out = subprocess.run(
+            [sys.executable, "-m", "sango_tools.cli.main", *argv],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", **env},
+        )
+        assert out.returncode == 2, (argv, out.stdout, out.stderr)
+        lines = _error_lines(out.stderr)
+        assert len(lines) == 1 and needle in lines[0], (argv, out.stderr)
+        assert "Traceback" not in out.stderr, (argv, out.stderr)
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before
+
+
+def test_an_output_file_check_leaves_files_as_they_were(tmp_path: Path) -> None:
+    from sango_tools.cli.checks import output_file
+
+    new, old = tmp_path / "new.json", tmp_path / "old.json"
+    old.write_text("kept")
+    output_file(str(new), "--json")
+    output_file(str(old), "--json")
+    assert not new.exists() and old.read_text() == "kept"

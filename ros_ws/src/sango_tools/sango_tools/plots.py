@@ -12,8 +12,11 @@ from sango_policy.errors import PolicyError
 
 
 def _read(csv_path: Path) -> dict[str, np.ndarray]:
-    with csv_path.open() as f:
-        rows = list(csv.DictReader(f))
+    with csv_path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        # A run still training, or one killed, may end in a row cut short: rows with a
+        # field missing are left out (every complete row has them all).
+        rows = [r for r in reader if None not in r.values() and None not in r]
     if not rows:
         raise PolicyError(f"{csv_path}: no episodes logged yet")
     cols: dict[str, np.ndarray] = {}

@@ -40,7 +40,15 @@ def results_table(paths: list[Path]) -> str:
             r = json.loads(p.read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise PolicyError(f"{p}: not an eval JSON ({exc})") from None
-        agent = r["policy"]
+        missing = [
+            k
+            for k in ("policy", "grouping", "metrics", "scenario", "episodes")
+            if not isinstance(r, dict) or k not in r
+        ]
+        if missing or not isinstance(r["metrics"], dict):
+            what = "no " + ", ".join(missing) if missing else "metrics is not a mapping"
+            raise PolicyError(f"{p}: not an eval JSON ({what}; `sango eval --json` writes one)")
+        agent = str(r["policy"])
         if agent.endswith(".zip"):
             model = agent
             agent = "SANGO (PPO, grouping)" if r["grouping"] else "PPO without grouping"

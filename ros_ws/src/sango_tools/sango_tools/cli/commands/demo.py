@@ -160,9 +160,12 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--rate-hz must be > 0, got {args.rate_hz}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise UsageError(f"--domain-id must be in 0..232, got {args.domain_id}")
+    from sango_tools.cli import checks
+
+    checks.seed(args.seed)
+    checks.positive(args.timeout_s, "--timeout-s")
     for flag, out in (("--gif", args.gif), ("--json", args.json)):
-        if out and not Path(out).resolve().parent.is_dir():
-            raise UsageError(f"{flag} {out}: directory does not exist")
+        checks.output_file(out, flag)
     if args.gif and not args.gif.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--gif {args.gif}: must end in .gif or .mp4")
     if args.bag:
@@ -173,7 +176,11 @@ def run(args: argparse.Namespace) -> int:
     sim_cfg = get_scenario(args.scenario).config
     grouping = not args.no_grouping
     pparams, label = _policy_params(args, grouping)
-    timeout = args.timeout_s or 60.0 + args.episodes * (sim_cfg.tau / args.rate_hz + 10.0)
+    timeout = (
+        args.timeout_s
+        if args.timeout_s is not None
+        else 60.0 + args.episodes * (sim_cfg.tau / args.rate_hz + 10.0)
+    )
     graph = RosGraph(
         [
             node_from_graph(
@@ -232,7 +239,9 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"{name} exited with status {codes[name]}; its log ends:\n{tail}\n")
     if failed is not None:
         sys.stderr.write(f"error: {str(failed).splitlines()[0]}\n")
-        return 1
+        # A node that exits 2 refused what it was given (a model, a parameter): a user
+        # error, reported as the CLI reports its own.
+        return 2 if 2 in codes.values() else 1
     print()
     print(summary_table(records))
     done = {o: sum(r["outcome"] == o for r in records) for o in ("goal", "timeout")}

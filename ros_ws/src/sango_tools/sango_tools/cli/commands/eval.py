@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from sango_policy.agents.registry import PLANNED
 from sango_tools.cli.commands.world_args import add_world_args, world_config
@@ -29,21 +28,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(run=run)
 
 
-def _check_out(path: str | None, flag: str) -> None:
-    from sango_tools.cli.errors import UsageError
-
-    if path and not Path(path).resolve().parent.is_dir():
-        raise UsageError(f"{flag} {path}: directory does not exist")
-
-
 def run(args: argparse.Namespace) -> int:
     from sango_policy.evaluation import evaluate, write_json
+    from sango_tools.cli import checks
     from sango_tools.cli.errors import UsageError
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
-    _check_out(args.json, "--json")
-    _check_out(args.trajectories, "--trajectories")
+    checks.seed(args.seed)
+    checks.output_file(args.json, "--json")
+    checks.output_file(args.trajectories, "--trajectories")
     label, cfg = world_config(args)
 
     def progress(k: int, outcome: str) -> None:

@@ -14,7 +14,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    from sango_tools.cli.checks import output_dir
     from sango_tools.plots import make_plots
+
+    output_dir(args.out, "--out")
 
     for p in make_plots(Path(args.logs), Path(args.out)):
         print(p)

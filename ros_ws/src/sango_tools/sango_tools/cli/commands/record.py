@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import os
 import signal
 import sys
 import time
@@ -65,11 +64,9 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     if args.timeout_s is not None and args.timeout_s <= 0:
         raise UsageError(f"--timeout-s must be > 0, got {args.timeout_s}")
-    domain = (
-        args.domain_id
-        if args.domain_id is not None
-        else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    )
+    from sango_tools.cli.checks import domain_id_from_env
+
+    domain = args.domain_id if args.domain_id is not None else domain_id_from_env()
     if not 0 <= domain <= 232:
         raise UsageError(f"--domain-id must be in 0..232, got {domain}")
     try:

@@ -54,10 +54,16 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--out {args.out}: must end in .gif or .mp4")
     if args.fps < 1:
         raise UsageError(f"--fps must be >= 1, got {args.fps}")
+    from sango_tools.cli import checks
+
+    checks.output_file(args.out, "--out")
     if args.bag:
         return run_bag(args)
     if args.episode is not None:
         raise UsageError("--episode goes with --bag")
+    checks.seed(args.seed)
+    if args.max_steps is not None and args.max_steps < 1:
+        raise UsageError(f"--max-steps must be >= 1, got {args.max_steps}")
     label, cfg = world_config(args)
     grouping = not args.no_grouping
     agent, policy_name = make_agent(
@@ -97,8 +103,6 @@ def run_bag(args: argparse.Namespace) -> int:
             raise UsageError(f"{flag} does not go with --bag (the bag has the run)")
     if args.episode is not None and args.episode < 1:
         raise UsageError(f"--episode must be >= 1, got {args.episode}")
-    if not Path(args.out).resolve().parent.is_dir():
-        raise UsageError(f"--out {args.out}: directory does not exist")
     try:
         info = bag_info(args.bag)
         frames, outcomes = bag_frames(args.bag)

@@ -89,13 +89,14 @@ def _node(args: argparse.Namespace) -> Iterator[tuple[Any, Any]]:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from sango_tools.cli.checks import domain_id_from_env
     from sango_tools.cli.errors import UsageError
 
-    domain = (
-        args.domain_id
-        if args.domain_id is not None
-        else int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
-    )
+    for flag in ("wait_s", "settle_s"):
+        value = getattr(args, flag, None)
+        if value is not None and not value >= 0:
+            raise UsageError(f"--{flag.replace('_', '-')} must be >= 0, got {value}")
+    domain = args.domain_id if args.domain_id is not None else domain_id_from_env()
     if not 0 <= domain <= 232:
         raise UsageError(f"--domain-id must be in 0..232, got {domain}")
     ctx = rclpy.Context()

@@ -43,13 +43,19 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def run(args: argparse.Namespace) -> int:
     from sango_policy.training import train
     from sango_sim.scenarios import get_scenario
+    from sango_tools.cli import checks
     from sango_tools.cli.errors import UsageError
 
-    names = tuple(s for s in args.scenario.split(",") if s)
+    names = tuple(s.strip() for s in args.scenario.split(",") if s.strip())
+    if not names:
+        raise UsageError(f"--scenario {args.scenario!r}: give at least one scenario name")
     for n in names:
         get_scenario(n)  # unknown names list the valid ones
     if args.steps < 1:
         raise UsageError(f"--steps must be >= 1, got {args.steps}")
+    checks.seed(args.seed)
+    checks.output_dir(args.out, "--out")
+    checks.output_dir(args.resume, "--resume")
     grouping = not args.no_grouping
     tag = f"{names[0] if len(names) == 1 else 'mix'}-{'grouping' if grouping else 'nogrouping'}"
     out = Path(args.out or (args.resume or f"runs/{tag}"))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 from collections import deque
 from typing import Any
 
@@ -13,6 +14,7 @@ from sango_sim.actions import N_ACTIONS
 from sango_sim.config import SimConfig
 from sango_sim.params import override
 from sango_sim.scenarios import get_scenario
+from sango_sim.simulator import Simulator
 
 from .observation import ObservationConfig, observation_space
 from .reward import RewardConfig
@@ -23,6 +25,21 @@ def scenario_config_with(name: str, overrides: dict[str, Any] | None) -> SimConf
     """A scenario's SimConfig with nested overrides applied (errors name the parameter)."""
     cfg = get_scenario(name).config
     return override(cfg, overrides) if overrides else cfg
+
+
+class StartElsewhere:
+    """An episode drawn by a :class:`SangoEnv` (its scenario and seed) whose start another
+    process makes (:meth:`SangoEnv.start_elsewhere`): training's helper starts it while the
+    learner updates, and its simulator comes back as bytes (``payload``, set when they are
+    there: a call that returns them). A reset that comes to it before they do starts it
+    itself, the same episode; ``dropped`` then says the bytes are not wanted any more."""
+
+    __slots__ = ("dropped", "k", "payload", "seed")
+
+    def __init__(self, k: int, seed: int) -> None:
+        self.k, self.seed = k, seed
+        self.payload: Any = None
+        self.dropped = False
 
 
 class SangoEnv(gym.Env[dict[str, Any], np.int64]):
@@ -91,8 +108,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         # world.
         self._pool = [[w] for w in self.worlds]
         # Episodes started ahead, in draw order; a start that failed is kept as its error,
-        # raised by the reset that would have started it.
-        self._prepared: deque[tuple[int, SangoWorld] | Exception] = deque()
+        # raised by the reset that would have started it; one another process starts is a
+        # StartElsewhere until a reset comes to it.
+        self._prepared: deque[tuple[int, SangoWorld] | Exception | StartElsewhere] = deque()
+        self._elsewhere: dict[int, Simulator] = {}  # per scenario, the one start_here uses
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -112,9 +131,11 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         """:meth:`reset` without the observation (:class:`~sango_policy.vec_env.SangoVecEnv`
         observes all its envs in one call); returns the reset's info."""
         if seed is not None:
-            self._prepared.clear()  # drawn from the generator the seed replaces
+            self._drop_prepared()  # drawn from the generator the seed replaces
         super().reset(seed=seed)
         started = self._prepared.popleft() if self._prepared else self._start(spare=False)
+        if isinstance(started, StartElsewhere):
+            started = self._arrive(started)
         if isinstance(started, Exception):
             raise started
         k, world = started
@@ -125,19 +146,79 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         """Draw the next episode's scenario and seed from ``np_random`` and start it on a
         world of that scenario (``spare``: not one that runs or holds an episode)."""
         k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+        world = self._world_of(k, spare)
+        world.begin(int(self.np_random.integers(2**31 - 1)))
+        return k, world
+
+    def _world_of(self, k: int, spare: bool) -> SangoWorld:
+        """A world of scenario ``k`` to start an episode on: with ``spare``, not the running
+        one; never one that holds an episode started ahead."""
+        held = {id(p[1]) for p in self._prepared if isinstance(p, tuple)}
+        busy = {id(self.world), *held} if spare else held
         pool = self._pool[k]
-        busy = (
-            {id(self.world), *(id(p[1]) for p in self._prepared if not isinstance(p, Exception))}
-            if spare
-            else set()
-        )
         world = next((w for w in pool if id(w) not in busy), None)
         if world is None:
             first = pool[0]
             world = SangoWorld(first.sim.config, first.cfg, seed=0, static_of=first)
             pool.append(world)
-        world.begin(int(self.np_random.integers(2**31 - 1)))
-        return k, world
+        return world
+
+    def _arrive(self, entry: StartElsewhere, spare: bool = False) -> tuple[int, SangoWorld]:
+        """The episode ``entry`` stands for, on a world of its scenario: its simulator as the
+        other process started it when the bytes are there, else started here (the same
+        episode: it depends only on its scenario and seed)."""
+        world = self._world_of(entry.k, spare)
+        data = entry.payload() if entry.payload is not None else None
+        entry.payload, entry.dropped = None, True
+        if data is not None:
+            try:
+                sim = Simulator.loads_episode(data, static_of=self._pool[entry.k][0].sim)
+            except (ValueError, pickle.UnpicklingError, EOFError, AttributeError):
+                sim = None  # not this scenario's episode: start it here instead
+            if sim is not None:
+                world.install(sim)
+                return entry.k, world
+        world.begin(entry.seed)
+        return entry.k, world
+
+    @property
+    def starts_elsewhere(self) -> bool:
+        """Whether another process can start this env's episodes (:meth:`start_elsewhere`):
+        every scenario's world is static, so a started simulator is sent without it."""
+        return all(w.sim.static_world for w in self.worlds)
+
+    def start_elsewhere(self, ahead: int) -> StartElsewhere | None:
+        """Draw the next episode that seedless resets will start, as :meth:`prepare_next`
+        does, for another process to start (:meth:`start_here` there, with this env's
+        scenarios); None when ``ahead`` episodes are prepared or drawn already."""
+        if len(self._prepared) >= ahead or (
+            self._prepared and isinstance(self._prepared[-1], Exception)
+        ):
+            return None
+        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+        entry = StartElsewhere(k, int(self.np_random.integers(2**31 - 1)))
+        self._prepared.append(entry)
+        return entry
+
+    def start_here(self, k: int, seed: int, name: str) -> bytes | None:
+        """Start the episode (scenario ``k``, ``seed``) that another process's env drew with
+        :meth:`start_elsewhere`, and return its simulator as bytes
+        (:meth:`~sango_sim.simulator.Simulator.dumps_episode`); None when scenario ``k`` is
+        not ``name`` here or its world is not static."""
+        if not 0 <= k < len(self.worlds) or self.scenario_names[k] != name:
+            return None
+        sim = self._elsewhere.get(k)
+        if sim is None:
+            first = self._pool[k][0].sim
+            sim = self._elsewhere[k] = Simulator(first.config, seed=0, static_of=first)
+        sim.reset(seed)
+        return sim.dumps_episode()
+
+    def _drop_prepared(self) -> None:
+        for p in self._prepared:
+            if isinstance(p, StartElsewhere):
+                p.dropped = True
+        self._prepared.clear()
 
     def prepare_next(self, ahead: int = 1) -> bool:
         """Start the next episode that seedless resets will start, now, on a spare world, so
@@ -146,6 +227,14 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         the same draws from ``np_random`` in the same order (nothing else draws from it), and
         an episode depends only on its scenario and seed. A seeded reset discards them. False
         when ``ahead`` episodes are prepared already."""
+        for i, p in enumerate(self._prepared):
+            if isinstance(p, StartElsewhere) and p.payload is None:
+                # One another process was to start and has not: start it here now.
+                try:
+                    self._prepared[i] = self._arrive(p, spare=True)
+                except Exception as exc:
+                    self._prepared[i] = exc
+                return True
         if len(self._prepared) >= ahead or (
             self._prepared and isinstance(self._prepared[-1], Exception)
         ):
@@ -160,11 +249,20 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     def prepared_episodes(self) -> int:
         return len(self._prepared)
 
+    @property
+    def next_start_ready(self) -> bool:
+        """Whether the next seedless reset costs nothing: its episode is started already,
+        here or elsewhere (its simulator's bytes are here); otherwise it starts it inline."""
+        if not self._prepared:
+            return False
+        head = self._prepared[0]
+        return not isinstance(head, StartElsewhere) or head.payload is not None
+
     @gym.Env.np_random.setter  # type: ignore[attr-defined, untyped-decorator]
     def np_random(self, value: np.random.Generator) -> None:
         """A new generator: episodes drawn ahead from the old one are dropped."""
         if getattr(self, "_prepared", None):
-            self._prepared.clear()
+            self._drop_prepared()
         gym.Env.np_random.fset(self, value)  # type: ignore[attr-defined]
 
     def step(

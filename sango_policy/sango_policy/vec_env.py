@@ -24,12 +24,20 @@ matter on this machine (a Firecracker VM whose idle vCPUs halt at once):
   run to run). A helper idle for more than ``SPIN_S`` sleeps, waking every millisecond to
   look at its channel, so it does not burn a core through a PPO update.
 
+While the learner updates, a helper starts its own envs' next episodes, and the learner's:
+the learner draws them (scenario and seed, as it would itself), the helper starts each and
+sends its simulator back through memory shared by fork (:class:`_Mailbox`,
+:meth:`~sango_sim.simulator.Simulator.dumps_episode`), and the learner's reset only loads it
+(``docs/PERFORMANCE.md``, "The tenth session"). One whose bytes are not there when its reset
+comes is started by the learner, the same episode.
+
 Env ``i`` is built, seeded and stepped exactly as in a ``DummyVecEnv`` of the same factories,
 so training with any number of processes gives the same episodes (tests/policy check it).
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import mmap
 import multiprocessing as mp
@@ -38,6 +46,7 @@ import platform
 import signal
 import time
 import traceback
+from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -92,6 +101,16 @@ step through the pipe."""
 _IN_PIPE = -1
 _HEADER_WORDS = 6
 """int64 words at the start of a step channel's slab (:class:`_StepChannel`)."""
+START_ELSEWHERE = True
+"""Whether a helper starts the learner's envs' next episodes too, while the learner updates,
+and sends their simulators over (:class:`_Mailbox`); the learner then only loads them
+(:meth:`~sango_policy.env.SangoEnv.start_elsewhere`). Only for envs whose worlds are static
+(blueprints) and where the step channel is used (:data:`SHARED_STEPS`)."""
+MAILBOX_SLOTS = 8
+"""Started episodes a helper can have waiting for the learner: the learner's two envs with
+PREPARE_AHEAD each."""
+MAILBOX_SLOT_BYTES = 4 << 20
+"""Each one's room: 1.4 MB is env-3's simulator; a bigger one is started by the learner."""
 
 
 class _StepChannel:
@@ -199,6 +218,55 @@ class _StepChannel:
         self.hdr[1] = self.seq
 
 
+class _Mailbox:
+    """Started episodes from a helper to the learner, through memory shared by fork.
+
+    ``MAILBOX_SLOTS`` slots, each three int64 words (full, token, length) and then the bytes.
+    The helper fills a slot that is not full (:meth:`put`: the bytes, then the length and
+    token, then ``full``, its last store, as in :class:`_StepChannel`); the learner reads the
+    full ones (:meth:`arrived`) and empties each once it has taken its bytes (:meth:`take`)
+    or does not want them (:meth:`free`)."""
+
+    def __init__(self, slab: mmap.mmap) -> None:
+        self.slab = slab
+        self.size = len(slab) // MAILBOX_SLOTS
+        self.hdr = [
+            np.frombuffer(slab, dtype=np.int64, count=3, offset=i * self.size)
+            for i in range(MAILBOX_SLOTS)
+        ]
+
+    # the helper's side
+    def has_room(self) -> bool:
+        return any(h[0] == 0 for h in self.hdr)
+
+    def put(self, token: int, data: bytes) -> bool:
+        """False when no slot is empty or ``data`` does not fit one."""
+        if len(data) > self.size - 24:
+            return False
+        for i, h in enumerate(self.hdr):
+            if h[0] == 0:
+                at = i * self.size + 24
+                self.slab[at : at + len(data)] = data
+                h[1], h[2] = token, len(data)
+                h[0] = 1
+                return True
+        return False
+
+    # the learner's side
+    def arrived(self) -> list[tuple[int, int]]:
+        """(slot, token) of every full slot."""
+        return [(i, int(h[1])) for i, h in enumerate(self.hdr) if h[0] == 1]
+
+    def take(self, slot: int) -> bytes:
+        at = slot * self.size + 24
+        data = self.slab[at : at + int(self.hdr[slot][2])]
+        self.free(slot)
+        return data
+
+    def free(self, slot: int) -> None:
+        self.hdr[slot][0] = 0
+
+
 def _channel(slab: mmap.mmap, n: int, layout: dict[str, tuple[int, int]]) -> _StepChannel | None:
     """The step channel of a helper's ``n`` envs over ``slab``; None when their arrays do not
     fit it (the helper then steps by pipe; both sides decide alike)."""
@@ -264,6 +332,7 @@ def _helper(
     fns: list[Callable[[], Any]],
     shard: Callable[..., Any],
     slab: mmap.mmap | None = None,
+    mail: mmap.mmap | None = None,
 ) -> None:
     # Ctrl-C reaches the whole process group: the learner handles it and closes the helpers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -282,11 +351,36 @@ def _helper(
     if channel is not None and hasattr(venv, "starting"):
         venv.starting = [channel.helper_starting]
     ahead = getattr(venv, "step_ahead", None) if STEP_AHEAD else None
+    mailbox = _Mailbox(mail) if mail is not None else None
+    requests: deque[tuple[int, int, int, str]] = deque()  # the learner's, oldest first
+    start_here = getattr(venv, "start_here", None)
+
+    def idle() -> bool:
+        # While the learner updates: start one of its envs' next episodes and send it over,
+        # then one of this shard's own (a piece of work per call, True when there was one).
+        if requests and mailbox is not None and start_here is not None and mailbox.has_room():
+            token, k, seed, name = requests.popleft()
+            try:
+                data = start_here(k, seed, name)
+            except Exception:  # the learner starts it itself, and meets the error there
+                data = None
+            if data is not None:
+                mailbox.put(token, data)
+            return True
+        return bool(prepare()) if prepare is not None else False
+
     while True:
         try:
-            cmd, data = _next_command(remote, channel, prepare)
+            cmd, data = _next_command(remote, channel, idle)
         except EOFError:  # the learner is gone
             break
+        if cmd == "start elsewhere":  # no reply: the starts come back through the mailbox
+            wanted, dropped = data
+            if dropped:
+                gone = set(dropped)
+                requests = deque(r for r in requests if r[0] not in gone)
+            requests.extend(wanted)
+            continue
         if cmd == "shared step":
             assert channel is not None
             channel.answer(venv, remote)
@@ -422,9 +516,7 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         obs = self._observe(range(n))
         ended = np.flatnonzero(dones).tolist()
         if ended:
-            inline = bool(self.starting) and any(
-                self.envs[i].prepared_episodes == 0 for i in ended
-            )
+            inline = bool(self.starting) and any(not self.envs[i].next_start_ready for i in ended)
             try:
                 for f in self.starting if inline else ():
                     f[0] = 1
@@ -458,6 +550,11 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         the fewest first; False when every env has PREPARE_AHEAD prepared."""
         env = min(self.envs, key=lambda e: e.prepared_episodes)
         return bool(env.prepare_next(PREPARE_AHEAD))
+
+    def start_here(self, k: int, seed: int, name: str) -> bytes | None:
+        """Start an episode another process's env drew (:meth:`SangoEnv.start_here`, on this
+        shard's first env's worlds: every training env has the same scenarios)."""
+        return self.envs[0].start_here(k, seed, name)
 
     def close(self) -> None:
         for env in self.envs:
@@ -523,6 +620,11 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         self._local: Any = None
         self._closed = False
         self._slabs: list[mmap.mmap | None] = []  # per helper (None: it steps by pipe)
+        self._mail: list[_Mailbox] = []  # per helper, when it starts the learner's episodes
+        self._asked: dict[int, tuple[Any, int]] = {}  # token -> (StartElsewhere, helper)
+        self._token = 0
+        self.started_elsewhere = 0
+        """The learner's episodes a helper started (their simulators arrived in time)."""
         # Per helper, its step channel and observation layout (None: it steps by pipe).
         self._channels: list[tuple[_StepChannel, dict[str, tuple[int, int]]] | None] = []
         try:
@@ -531,8 +633,16 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 fns = [env_fns[i] for i in sl]
                 slab = mmap.mmap(-1, SLAB_BYTES) if SHARED_STEPS else None
                 self._slabs.append(slab)
+                # Untouched pages of an anonymous map cost nothing until a start fills them.
+                mail = (
+                    mmap.mmap(-1, MAILBOX_SLOTS * MAILBOX_SLOT_BYTES)
+                    if SHARED_STEPS and START_ELSEWHERE
+                    else None
+                )
+                if mail is not None:
+                    self._mail.append(_Mailbox(mail))
                 p = ctx.Process(
-                    target=_helper, args=(child, remote, fns, shard, slab), daemon=True
+                    target=_helper, args=(child, remote, fns, shard, slab, mail), daemon=True
                 )
                 p.start()
                 child.close()
@@ -545,6 +655,16 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                 self._channels.append(None if chan is None else (chan, layout))
             if hasattr(self._local, "starting"):
                 self._local.starting = [c[0].learner_starting for c in self._channels if c]
+            local_envs = getattr(self._local, "envs", [])
+            self._elsewhere = (
+                list(local_envs)
+                if self._mail
+                and len(self._mail) == len(self._remotes)
+                and all(self._channels)
+                and all(getattr(e, "starts_elsewhere", False) for e in local_envs)
+                else []
+            )
+            """The learner's envs whose next episodes the helpers start."""
         except BaseException:
             self.close()  # no helper outlives a failed construction
             raise
@@ -649,6 +769,42 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         self.reset_infos = [i for x in res for i in x[4]]  # auto-resets update them
         return obs, rews, dones, infos
 
+    def _collect_starts(self) -> None:
+        """Hand the episodes the helpers started to the learner's envs' waiting draws; free
+        what is not wanted any more (a draw a reset started here first, or dropped)."""
+        for mailbox in self._mail:
+            for slot, token in mailbox.arrived():
+                entry = self._asked.pop(token, (None, 0))[0]
+                if entry is None or entry.dropped or entry.payload is not None:
+                    mailbox.free(slot)
+                else:
+                    entry.payload = functools.partial(self._arrived, mailbox, slot)
+
+    def _arrived(self, mailbox: _Mailbox, slot: int) -> bytes:
+        self.started_elsewhere += 1
+        return mailbox.take(slot)
+
+    def _ask_starts(self) -> None:
+        """Draw the learner's envs' next episodes, up to PREPARE_AHEAD each, and ask the
+        helpers (in turn) to start them; tell them which earlier ones are not wanted."""
+        wanted: list[list[tuple[int, int, int, str]]] = [[] for _ in self._remotes]
+        for env in self._elsewhere:
+            while (entry := env.start_elsewhere(PREPARE_AHEAD)) is not None:
+                self._token += 1
+                h = self._token % len(self._remotes)
+                self._asked[self._token] = (entry, h)
+                wanted[h].append((self._token, entry.k, entry.seed, env.scenario_names[entry.k]))
+        dropped: list[list[int]] = [[] for _ in self._remotes]
+        for token, (entry, h) in list(self._asked.items()):
+            if entry.dropped:
+                del self._asked[token]
+                dropped[h].append(token)
+        for remote, w, d in zip(self._remotes, wanted, dropped, strict=True):
+            if w or d:
+                # A helper gone is found, and said, by the step.
+                with contextlib.suppress(BrokenPipeError, OSError):
+                    remote.send(("start elsewhere", (w, d)))
+
     def _step_shared(self) -> list[Any] | None:
         """:meth:`step_wait`'s results, the helpers stepped through their shared channels;
         None (nothing sent) when one of them cannot take this step's actions."""
@@ -661,7 +817,11 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         err: Exception | None = None
         results: list[Any] = []
         try:
+            if self._elsewhere:
+                self._collect_starts()
             results.append(_handle(self._local, "step", acts[0]))
+            if self._elsewhere:
+                self._ask_starts()
         except Exception as e:
             err = e
         ahead = getattr(self._local, "step_ahead_one", None) if STEP_AHEAD else None
@@ -758,4 +918,4 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
                     p.join(timeout=5)
             # Unmapped once nothing refers to them (closing could fail while an exception's
             # traceback still holds the channel's arrays).
-            self._channels, self._slabs = [], []
+            self._channels, self._slabs, self._mail = [], [], []

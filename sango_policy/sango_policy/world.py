@@ -291,6 +291,13 @@ class SangoWorld(EpisodeMeter):
         """A new episode, not observed (the vectorised env observes all its envs at once)."""
         super().reset(seed)
 
+    def install(self, sim: Simulator) -> None:
+        """A new episode whose simulator was started elsewhere
+        (:meth:`~sango_sim.simulator.Simulator.loads_episode` on this world's static world):
+        what :meth:`begin` does after the simulator's reset."""
+        self.sim = sim
+        self._start_episode()
+
     def observation_input(self) -> ObservationInput:
         """What :meth:`observe` builds the observation from."""
         return observation_input(self.sim, self.groups, self.cfg.observation.waypoint_lookahead_m)

@@ -5,7 +5,10 @@ Pure numpy; the Gymnasium env, the ROS sim node and the CLI all drive this class
 
 from __future__ import annotations
 
+import io
+import pickle
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -195,6 +198,65 @@ class Simulator:
             f"agent.min_start_goal_m: no reachable start/goal pair {cfg.min_start_goal_m:g} m "
             "apart in this world"
         )
+
+    # ----------------------------------------------------------------- transfer
+    @property
+    def static_world(self) -> bool:
+        """Whether the static world (grid, sensor tables, planning grid) stays from episode
+        to episode: a blueprint's does; a COG hall is drawn anew at every reset."""
+        return self._static_cells is not None
+
+    def _static_parts(self) -> dict[str, Any]:
+        """The objects of the static world (and the config) an episode refers to, by name:
+        what :meth:`dumps_episode` leaves out and :meth:`loads_episode` links back."""
+        w = self._world
+        assert w is not None and self._static_cells is not None
+        return {
+            "config": self.config,
+            "people": self.config.people,
+            "cells": self._static_cells,
+            "world": w,
+            "grid": w.grid,
+            "lidar": w.lidar,
+            "path_mask": w.path_mask,
+            "mask_nearest": w.mask_nearest,
+            "plan": w.plan,
+            "plan_nearest_free": w.plan.nearest_free_flat,
+        }
+
+    def dumps_episode(self) -> bytes | None:
+        """This simulator's state (the episode a reset started and every step since) as bytes,
+        without its static world, which :meth:`loads_episode` takes from another simulator of
+        the same config: another process (training's helper) can then start an episode for
+        this one. None for a world that is not static (:attr:`static_world`).
+
+        The bytes are a pickle, exchanged only between this project's own processes (forked
+        from one another); they are never read from a file."""
+        if not self.static_world:
+            return None
+        table = {id(v): k for k, v in self._static_parts().items()}
+        buf = io.BytesIO()
+        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+        pickler.persistent_id = lambda obj: table.get(id(obj))  # type: ignore[method-assign]
+        pickler.dump((repr(self.config), self))  # the config's repr, to check it by
+        return buf.getvalue()
+
+    @classmethod
+    def loads_episode(cls, data: bytes | memoryview, static_of: Simulator) -> Simulator:
+        """The simulator :meth:`dumps_episode` wrote, on ``static_of``'s static world (a
+        simulator of the same config): it goes on exactly as the one that wrote it would,
+        and shares ``static_of``'s grid, sensor tables and planning grid, as a simulator
+        built with ``static_of`` does."""
+        parts = static_of._static_parts()
+        unpickler = pickle.Unpickler(io.BytesIO(data))
+        unpickler.persistent_load = parts.__getitem__  # type: ignore[method-assign]
+        try:
+            config, sim = unpickler.load()
+        except KeyError:  # a static part this world does not have
+            config, sim = None, None
+        if config != repr(static_of.config) or not isinstance(sim, Simulator):
+            raise ValueError("loads_episode: not an episode of this simulator's config")
+        return sim
 
     # ----------------------------------------------------------------- stepping
     def step(self, action: int) -> StepInfo:

@@ -493,3 +493,99 @@ def test_a_new_generator_drops_episodes_drawn_ahead_and_a_failed_start_is_raised
     with pytest.raises(RuntimeError, match="no start/goal pair"):
         env.reset()
     assert calls == [True]
+
+
+def _mix_env() -> SangoEnv:
+    # MOSANG worlds only (static: their episodes can be started elsewhere), episodes that end
+    # often (contact ends them under the social reward).
+    return SangoEnv(
+        scenarios=("env-1", "env-2", "env-3"), reward=reward_preset("social"), observation=OBS
+    )
+
+
+def test_episodes_started_elsewhere_are_the_ones_a_reset_starts() -> None:
+    """An env whose draws another env starts (start_elsewhere / start_here / the bytes) steps
+    exactly as one that starts its own; draws whose bytes never come, or come after the
+    reset, are started where they were drawn, the same episodes; a seeded reset drops them."""
+    plain, here, there = _mix_env(), _mix_env(), _mix_env()
+    assert here.starts_elsewhere and not _env().starts_elsewhere  # COG halls are not static
+    o1, _ = plain.reset(seed=4)
+    o2, _ = here.reset(seed=4)
+    rng = np.random.default_rng(8)
+    shipped = locally = episodes = 0
+    for t in range(900):
+        assert all(o1[k].tobytes() == o2[k].tobytes() for k in o1), t
+        while (entry := here.start_elsewhere(3)) is not None:
+            if rng.random() < 0.25:
+                continue  # its bytes never come: started here when a reset comes to it
+            data = there.start_here(entry.k, entry.seed, here.scenario_names[entry.k])
+            assert data is not None
+            entry.payload = lambda data=data: data
+        a = int(rng.integers(9))
+        o1, r1, te1, tr1, _ = plain.step(a)
+        o2, r2, te2, tr2, _ = here.step(a)
+        assert (r1, te1, tr1) == (r2, te2, tr2), t
+        if te1 or tr1:
+            episodes += 1
+            arrived = here._prepared[0].payload is not None
+            shipped, locally = shipped + arrived, locally + (not arrived)
+            o1, _ = plain.reset()
+            o2, _ = here.reset()
+            world = here.world
+            assert world.sim.grid is here._pool[here._k][0].sim.grid  # the static world shared
+    assert episodes >= 12 and shipped >= 4 and locally >= 1, (episodes, shipped, locally)
+    entry = here.start_elsewhere(4)
+    assert entry is not None
+    here.reset(seed=1)
+    assert entry.dropped and here.prepared_episodes == 0
+    assert there.start_here(0, 5, "env-2") is None  # not that scenario there
+
+
+def test_a_simulator_sent_elsewhere_goes_on_exactly_and_shares_the_static_world() -> None:
+    from sango_sim.simulator import Simulator
+
+    cfg = get_scenario("env-2").config
+    sender, receiver = Simulator(cfg, seed=0), Simulator(cfg, seed=0)
+    sender.reset(7)
+    data = sender.dumps_episode()
+    assert data is not None
+    sent = Simulator.loads_episode(data, static_of=receiver)
+    assert sent.grid is receiver.grid and sent.lidar is receiver.lidar
+    assert sent.crowd.plan is receiver.crowd.plan and sent.goal_path.grid is receiver.grid
+    assert sent.crowd.rng is sent.rng  # one generator, as in the simulator that sent it
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        a = int(rng.integers(9))
+        i1, i2 = sender.step(a), sent.step(a)
+        assert sender.crowd.pos.tobytes() == sent.crowd.pos.tobytes()
+        assert sender.last_scan.tobytes() == sent.last_scan.tobytes()
+        assert (i1.geo_dist_to_goal_m, i1.collision) == (i2.geo_dist_to_goal_m, i2.collision)
+    other = Simulator(get_scenario("env-1").config, seed=0)
+    with pytest.raises(ValueError, match="not an episode of this"):
+        Simulator.loads_episode(data, static_of=other)
+    assert Simulator(get_scenario("cog-simple").config, seed=0).dumps_episode() is None
+
+
+def test_a_helper_starts_the_learners_episodes_while_it_updates_and_steps_the_same() -> None:
+    """With the learner's envs' episodes started by the helper (during the learner's
+    "updates", as sleeps here) and loaded by the learner, every step is the same as in one
+    process, and most of those episodes did come from the helper."""
+    import time
+
+    ref = SangoVecEnv([_mix_env for _ in range(2)])
+    sh = ShardedVecEnv([_mix_env for _ in range(2)], 2, SangoVecEnv)
+    try:
+        if not sh._elsewhere:
+            pytest.skip("the step channel is not used on this machine")
+        ref.seed(3)
+        sh.seed(3)
+
+        def update(t: int) -> None:
+            if t % 40 == 39:
+                time.sleep(0.25)  # longer than PREPARE_AFTER_S: the helper starts some
+
+        _step_alike(ref, sh, np.random.default_rng(2).integers(0, 9, (400, 2)), update)
+        assert sh.started_elsewhere >= 3, sh.started_elsewhere
+    finally:
+        ref.close()
+        sh.close()

@@ -61,7 +61,7 @@ class GoalPath:
         self.field = FlowField(m, goal_cell, None)
         # nearest corridor cell of every cell, for points off the corridor
         idx = nearest_mask_cells(m) if mask_nearest is None else mask_nearest
-        self._near_r, self._near_c = idx[0], idx[1]
+        self._near = idx  # the static world's own array when it was given (not a view of it)
         self._rows, self._cols = grid.cells.shape
         self._res = grid.resolution_m
 
@@ -72,7 +72,8 @@ class GoalPath:
         # Scalar arithmetic: this runs several times per step on one point.
         c = min(max(int(x / self._res), 0), self._cols - 1)
         r = min(max(int(y / self._res), 0), self._rows - 1)
-        return int(self._near_r[r, c]), int(self._near_c[r, c])
+        near = self._near
+        return int(near[0, r, c]), int(near[1, r, c])
 
     def geodesic_m(self, xy: NDArray[np.float64]) -> float:
         """Path distance (m) to the goal; inf where the goal cannot be reached."""
@@ -89,7 +90,8 @@ class GoalPath:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         c = np.clip((pts[:, 0] / self._res).astype(np.int64), 0, self._cols - 1)
         r = np.clip((pts[:, 1] / self._res).astype(np.int64), 0, self._rows - 1)
-        return self.field.dist[self._near_r[r, c], self._near_c[r, c]] * self.grid.resolution_m
+        near = self._near
+        return self.field.dist[near[0, r, c], near[1, r, c]] * self.grid.resolution_m
 
     def waypoint(self, xy: NDArray[np.float64], lookahead_m: float = 1.0) -> NDArray[np.float64]:
         """The point ``lookahead_m`` along the path from ``xy`` (the goal when that is nearer)."""

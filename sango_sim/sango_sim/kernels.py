@@ -701,8 +701,6 @@ def flow_field(
     dest: int,
     offs: np.ndarray,
     steps: np.ndarray,
-    node: np.ndarray,
-    link: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Backward Dijkstra from ``dest`` on the 8-connected free grid without corner cutting
     (edge weight = step length x mean cell cost; costs must be > 0), and each cell's optimal
@@ -720,13 +718,7 @@ def flow_field(
     they come. Both give the same result bit for bit: each distance is the least of
     dist + weight over the cell's moves (the fixpoint, which is unique with positive
     weights), and each next cell the first move reaching that least, all of which were
-    settled in an earlier bucket (or, in the heap, popped earlier).
-
-    ``node`` and ``link`` are the bucket queue's entries, int64 arrays of at least
-    ``8 * (rows + 2) * (cols + 2) + 1`` (their contents are not read): the caller keeps them
-    from call to call. A fresh pair each call cost about a sixth of a robot's goal field on
-    a blueprint's grid, in page faults on memory touched for the first time
-    (docs/PERFORMANCE.md)."""
+    settled in an earlier bucket (or, in the heap, popped earlier)."""
     rows, cols = free.shape
     if not free[dest // cols, dest % cols]:
         # A blocked destination is reachable from nowhere.
@@ -760,6 +752,8 @@ def flow_field(
         n_buckets = 1
         while n_buckets < int(w_hi / width) + 3:
             n_buckets *= 2
+        entries = 8 * n_pad + 1  # one per improved edge at most
+        node, link = np.empty(entries, dtype=np.int64), np.empty(entries, dtype=np.int64)
         _settle_buckets(
             dist, done, nxt, ring, pcost, to_ring, side_r, side_c, steps, pdest, unit, width,
             n_buckets, node, link,

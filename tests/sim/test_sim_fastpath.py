@@ -527,7 +527,8 @@ def test_the_compiled_crowd_steps_cache_goes_stale_with_its_callees() -> None:
 
 
 def test_flow_field_refuses_a_queue_too_short_or_a_ring_not_a_power_of_two() -> None:
-    """The bucket queue's entries come from the caller: too few would write past them."""
+    """The bucket settling's queue entries come from its caller: too few would write past
+    them; its ring's slots are a mask, so its size must be a power of two."""
     free = np.ones((4, 5), dtype=bool)
     ring, pcost, _, _ = kernels.pad_grid(free, np.ones((4, 5)))
     to_ring = _OFFS[:, 0] * 7 + _OFFS[:, 1]
@@ -541,5 +542,3 @@ def test_flow_field_refuses_a_queue_too_short_or_a_ring_not_a_power_of_two() -> 
         kernels._settle_buckets(*args, 8, short, enough)
     with pytest.raises(ValueError, match="power of two"):
         kernels._settle_buckets(*args, 12, enough, enough.copy())
-    with pytest.raises(ValueError, match="8 \\* padded cells"):
-        kernels.flow_field(free, np.ones((4, 5)), 3, _OFFS, _STEP, short, enough)

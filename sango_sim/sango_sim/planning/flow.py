@@ -9,7 +9,6 @@ which is what A* with the same costs returns (tests compare both).
 from __future__ import annotations
 
 import math
-import threading
 from functools import cached_property
 
 import numpy as np
@@ -36,23 +35,6 @@ def _unit_costs(shape: tuple[int, int]) -> NDArray[np.float64]:
     return ones
 
 
-_QUEUES = threading.local()
-
-
-def _queue(shape: tuple[int, int]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """This thread's bucket-queue entries for a field on a grid of ``shape``
-    (kernels.flow_field's ``node`` and ``link``), grown to the largest grid asked for so far
-    and kept: a robot's goal field on a blueprint's grid needs one every episode, and fresh
-    memory for them cost page faults on every page of it they touched. Per thread, since the
-    kernel releases the GIL and writes them."""
-    need = 8 * (shape[0] + 2) * (shape[1] + 2) + 1
-    have: tuple[NDArray[np.int64], NDArray[np.int64]] | None = getattr(_QUEUES, "arrays", None)
-    if have is None or have[0].shape[0] < need:
-        have = (np.empty(need, dtype=np.int64), np.empty(need, dtype=np.int64))
-        _QUEUES.arrays = have
-    return have
-
-
 class FlowField:
     """Optimal next cell towards one destination from every free cell.
 
@@ -74,9 +56,7 @@ class FlowField:
                 raise ValueError("FlowField: cost must have the grid's shape, finite and > 0")
         self.dest = dest
         self.shape = (rows, cols)
-        dist, nxt = kernels.flow_field(
-            free, c, dest[0] * cols + dest[1], _OFFS, _STEP, *_queue((rows, cols))
-        )
+        dist, nxt = kernels.flow_field(free, c, dest[0] * cols + dest[1], _OFFS, _STEP)
         self.dist: NDArray[np.float64] = dist.reshape(rows, cols)
         self.next_flat: NDArray[np.int64] = nxt
 

@@ -41,3 +41,10 @@ rm -rf "$B/train-30k/e060194-rounds" && bash docs/bench/warm_start_rounds.sh e06
 .venv/bin/sango bench ros --dynamic 75 --cycles 2000 --executor single --json "$B/ros-single.json"
 .venv/bin/python docs/bench/first_start.py --runs 2 > "$B/first-start.json"  # after . ros_ws/install/setup.bash
 (.venv/bin/python docs/bench/discovery_times.py 4 && .venv/bin/python docs/bench/discovery_times.py 4 --load) > "$B/discovery-times.txt"
+# The tenth session, against the ninth's end (56daca6):
+bash docs/bench/rounds.sh 56daca6 11 train --scenario env-1,env-2,env-3 --policy "$M" --rounds 1 > "$B/train-mix-shipped-rounds-56daca6.json"
+.venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy "$M" --rounds 21 --json "$B/train-mix-shipped-21-rounds-0390663.json"
+.venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy "$M" --rounds 21 --json "$B/train-mix-shipped-21-rounds-0390663-2.json"
+bash docs/bench/rounds.sh 56daca6 5 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds-56daca6.json"
+.venv/bin/python docs/bench/start_elsewhere.py 6 > "$B/start-elsewhere.txt"
+.venv/bin/python docs/bench/reset_cost.py 56daca6 5 > "$B/reset-cost-56daca6.txt"

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pickle
 from collections import deque
 from typing import Any
 
@@ -112,6 +111,8 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         # StartElsewhere until a reset comes to it.
         self._prepared: deque[tuple[int, SangoWorld] | Exception | StartElsewhere] = deque()
         self._elsewhere: dict[int, Simulator] = {}  # per scenario, the one start_here uses
+        self.sent_starts = 0
+        """Episodes whose simulator another process started and this env loaded."""
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -172,11 +173,14 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         entry.payload, entry.dropped = None, True
         if data is not None:
             try:
-                sim = Simulator.loads_episode(data, static_of=self._pool[entry.k][0].sim)
-            except (ValueError, pickle.UnpicklingError, EOFError, AttributeError):
-                sim = None  # not this scenario's episode: start it here instead
+                sim = Simulator.loads_episode(
+                    data, static_of=self._pool[entry.k][0].sim, tag=entry.seed
+                )
+            except Exception:  # not this draw's episode: start it here instead
+                sim = None
             if sim is not None:
                 world.install(sim)
+                self.sent_starts += 1
                 return entry.k, world
         world.begin(entry.seed)
         return entry.k, world
@@ -212,7 +216,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
             first = self._pool[k][0].sim
             sim = self._elsewhere[k] = Simulator(first.config, seed=0, static_of=first)
         sim.reset(seed)
-        return sim.dumps_episode()
+        return sim.dumps_episode(tag=seed)
 
     def _drop_prepared(self) -> None:
         for p in self._prepared:

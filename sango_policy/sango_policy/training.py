@@ -359,12 +359,12 @@ def train(
     cfg = cfg or TrainConfig()
     if out.exists() and not out.is_dir():
         raise PolicyError(f"{out}: exists and is not a directory (the run directory)")
-    if resume is None:
+    if resume is None or out.resolve() != resume.resolve():
         held = [f for f in RUN_FILES if (out / f).exists()]
         if held:
             raise PolicyError(
                 f"{out} already holds a training run ({', '.join(held)}): continue it with "
-                "resume (--resume), or give another run directory"
+                "resume (--resume) into itself, or give another run directory"
             )
     out.mkdir(parents=True, exist_ok=True)
     if resume is not None and (resume / "run.json").is_file():

@@ -240,7 +240,8 @@ class _Mailbox:
         return any(h[0] == 0 for h in self.hdr)
 
     def put(self, token: int, data: bytes) -> bool:
-        """False when no slot is empty or ``data`` does not fit one."""
+        """False when ``data`` does not fit a slot (or no slot is empty: :meth:`has_room`
+        first)."""
         if len(data) > self.size - 24:
             return False
         for i, h in enumerate(self.hdr):
@@ -355,17 +356,21 @@ def _helper(
     requests: deque[tuple[int, int, int, str]] = deque()  # the learner's, oldest first
     start_here = getattr(venv, "start_here", None)
 
+    too_big: set[str] = set()  # scenarios whose started simulator does not fit a slot
+
     def idle() -> bool:
         # While the learner updates: start one of its envs' next episodes and send it over,
         # then one of this shard's own (a piece of work per call, True when there was one).
         if requests and mailbox is not None and start_here is not None and mailbox.has_room():
             token, k, seed, name = requests.popleft()
+            if name in too_big:
+                return True  # the learner starts it itself
             try:
                 data = start_here(k, seed, name)
             except Exception:  # the learner starts it itself, and meets the error there
                 data = None
-            if data is not None:
-                mailbox.put(token, data)
+            if data is not None and not mailbox.put(token, data):
+                too_big.add(name)
             return True
         return bool(prepare()) if prepare is not None else False
 
@@ -622,9 +627,9 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         self._slabs: list[mmap.mmap | None] = []  # per helper (None: it steps by pipe)
         self._mail: list[_Mailbox] = []  # per helper, when it starts the learner's episodes
         self._asked: dict[int, tuple[Any, int]] = {}  # token -> (StartElsewhere, helper)
+        self._claimed: dict[tuple[int, int], Any] = {}  # (helper, slot) -> its draw
         self._token = 0
-        self.started_elsewhere = 0
-        """The learner's episodes a helper started (their simulators arrived in time)."""
+        self._elsewhere: list[Any] = []
         # Per helper, its step channel and observation layout (None: it steps by pipe).
         self._channels: list[tuple[_StepChannel, dict[str, tuple[int, int]]] | None] = []
         try:
@@ -770,19 +775,35 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
         return obs, rews, dones, infos
 
     def _collect_starts(self) -> None:
-        """Hand the episodes the helpers started to the learner's envs' waiting draws; free
-        what is not wanted any more (a draw a reset started here first, or dropped)."""
-        for mailbox in self._mail:
+        """Hand the episodes the helpers started to the learner's envs' waiting draws, each
+        slot to its own draw, claimed until that draw's reset takes it; free what is not
+        wanted any more (a draw a reset started here first, or dropped, before or after its
+        slot was handed to it)."""
+        for key, entry in list(self._claimed.items()):
+            if entry.dropped:  # dropped with its bytes untaken (a seeded reset)
+                del self._claimed[key]
+                entry.payload = None
+                self._mail[key[0]].free(key[1])
+        for m, mailbox in enumerate(self._mail):
             for slot, token in mailbox.arrived():
+                if (m, slot) in self._claimed:
+                    continue  # handed to a draw already, still full until its reset
                 entry = self._asked.pop(token, (None, 0))[0]
                 if entry is None or entry.dropped or entry.payload is not None:
                     mailbox.free(slot)
                 else:
-                    entry.payload = functools.partial(self._arrived, mailbox, slot)
+                    self._claimed[(m, slot)] = entry
+                    entry.payload = functools.partial(self._take, m, slot)
 
-    def _arrived(self, mailbox: _Mailbox, slot: int) -> bytes:
-        self.started_elsewhere += 1
-        return mailbox.take(slot)
+    def _take(self, m: int, slot: int) -> bytes:
+        del self._claimed[(m, slot)]
+        return self._mail[m].take(slot)
+
+    @property
+    def started_elsewhere(self) -> int:
+        """The learner's episodes a helper started: their simulators arrived in time and
+        were loaded."""
+        return sum(getattr(e, "sent_starts", 0) for e in self._elsewhere)
 
     def _ask_starts(self) -> None:
         """Draw the learner's envs' next episodes, up to PREPARE_AHEAD each, and ask the

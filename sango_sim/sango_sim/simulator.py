@@ -224,38 +224,44 @@ class Simulator:
             "plan_nearest_free": w.plan.nearest_free_flat,
         }
 
-    def dumps_episode(self) -> bytes | None:
+    def dumps_episode(self, tag: int | None = None) -> bytes | None:
         """This simulator's state (the episode a reset started and every step since) as bytes,
         without its static world, which :meth:`loads_episode` takes from another simulator of
         the same config: another process (training's helper) can then start an episode for
         this one. None for a world that is not static (:attr:`static_world`).
 
-        The bytes are a pickle, exchanged only between this project's own processes (forked
-        from one another); they are never read from a file."""
+        ``tag`` (e.g. the episode's seed) goes with them, and :meth:`loads_episode` checks
+        it. The bytes are a pickle, exchanged only between this project's own processes
+        (forked from one another); they are never read from a file."""
         if not self.static_world:
             return None
         table = {id(v): k for k, v in self._static_parts().items()}
         buf = io.BytesIO()
         pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
         pickler.persistent_id = lambda obj: table.get(id(obj))  # type: ignore[method-assign]
-        pickler.dump((repr(self.config), self))  # the config's repr, to check it by
+        pickler.dump((repr(self.config), tag, self))  # the config's repr, to check it by
         return buf.getvalue()
 
     @classmethod
-    def loads_episode(cls, data: bytes | memoryview, static_of: Simulator) -> Simulator:
+    def loads_episode(
+        cls, data: bytes | memoryview, static_of: Simulator, tag: int | None = None
+    ) -> Simulator:
         """The simulator :meth:`dumps_episode` wrote, on ``static_of``'s static world (a
         simulator of the same config): it goes on exactly as the one that wrote it would,
         and shares ``static_of``'s grid, sensor tables and planning grid, as a simulator
-        built with ``static_of`` does."""
+        built with ``static_of`` does. ValueError when the bytes are not of ``static_of``'s
+        config, or were written with another ``tag``."""
         parts = static_of._static_parts()
         unpickler = pickle.Unpickler(io.BytesIO(data))
         unpickler.persistent_load = parts.__getitem__  # type: ignore[method-assign]
         try:
-            config, sim = unpickler.load()
+            config, written_tag, sim = unpickler.load()
         except KeyError:  # a static part this world does not have
-            config, sim = None, None
+            config, written_tag, sim = None, None, None
         if config != repr(static_of.config) or not isinstance(sim, Simulator):
             raise ValueError("loads_episode: not an episode of this simulator's config")
+        if written_tag != tag:
+            raise ValueError(f"loads_episode: the episode of tag {written_tag}, not {tag}")
         return sim
 
     # ----------------------------------------------------------------- stepping

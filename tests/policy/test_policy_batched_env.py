@@ -15,7 +15,7 @@ from sango_policy.errors import PolicyError
 from sango_policy.observation import ObservationConfig, build_observation, build_observations
 from sango_policy.reward import reward_preset
 from sango_policy.training import TrainConfig, make_ppo
-from sango_policy.vec_env import SangoVecEnv, ShardedVecEnv
+from sango_policy.vec_env import PREPARE_AHEAD, SangoVecEnv, ShardedVecEnv
 from sango_policy.world import SangoWorld, WorldConfig
 from sango_sim.scenarios import get_scenario
 
@@ -563,17 +563,31 @@ def test_a_simulator_sent_elsewhere_goes_on_exactly_and_shares_the_static_world(
     other = Simulator(get_scenario("env-1").config, seed=0)
     with pytest.raises(ValueError, match="not an episode of this"):
         Simulator.loads_episode(data, static_of=other)
+    tagged = sender.dumps_episode(tag=7)
+    assert tagged is not None
+    Simulator.loads_episode(tagged, static_of=receiver, tag=7)
+    with pytest.raises(ValueError, match="the episode of tag 7, not 8"):
+        Simulator.loads_episode(tagged, static_of=receiver, tag=8)
     assert Simulator(get_scenario("cog-simple").config, seed=0).dumps_episode() is None
 
 
-def test_a_helper_starts_the_learners_episodes_while_it_updates_and_steps_the_same() -> None:
+@pytest.mark.parametrize(
+    "scenarios, pause_every", [(("env-2",), 20), (("env-1", "env-2", "env-3"), 40)]
+)
+def test_a_helper_starts_the_learners_episodes_while_it_updates_and_steps_the_same(
+    scenarios: tuple[str, ...], pause_every: int
+) -> None:
     """With the learner's envs' episodes started by the helper (during the learner's
     "updates", as sleeps here) and loaded by the learner, every step is the same as in one
-    process, and most of those episodes did come from the helper."""
+    process, and many of those episodes did come from the helper. One scenario and frequent
+    pauses: a simulator handed to the wrong draw would be of the same scenario, and show."""
     import time
 
-    ref = SangoVecEnv([_mix_env for _ in range(2)])
-    sh = ShardedVecEnv([_mix_env for _ in range(2)], 2, SangoVecEnv)
+    def make() -> SangoEnv:
+        return SangoEnv(scenarios=scenarios, reward=reward_preset("social"), observation=OBS)
+
+    ref = SangoVecEnv([make for _ in range(2)])
+    sh = ShardedVecEnv([make for _ in range(2)], 2, SangoVecEnv)
     try:
         if not sh._elsewhere:
             pytest.skip("the step channel is not used on this machine")
@@ -581,11 +595,12 @@ def test_a_helper_starts_the_learners_episodes_while_it_updates_and_steps_the_sa
         sh.seed(3)
 
         def update(t: int) -> None:
-            if t % 40 == 39:
-                time.sleep(0.25)  # longer than PREPARE_AFTER_S: the helper starts some
+            if t % pause_every == pause_every - 1:
+                time.sleep(0.12)  # longer than PREPARE_AFTER_S: the helper starts some
 
-        _step_alike(ref, sh, np.random.default_rng(2).integers(0, 9, (400, 2)), update)
-        assert sh.started_elsewhere >= 3, sh.started_elsewhere
+        _step_alike(ref, sh, np.random.default_rng(2).integers(0, 9, (700, 2)), update)
+        assert sh.started_elsewhere >= 8, sh.started_elsewhere
+        assert len(sh._claimed) <= 1 + PREPARE_AHEAD  # slots are given back as they are taken
     finally:
         ref.close()
         sh.close()

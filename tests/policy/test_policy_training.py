@@ -308,6 +308,10 @@ def test_a_new_run_refuses_a_directory_holding_one_and_a_bad_record(tmp_path) ->
     with pytest.raises(PolicyError, match=r"held already holds a training run \(episodes.csv\)"):
         train(("cog-simple",), True, 64, 0, held, _tiny(bc_demo_steps=0), progress=False)
     assert (held / "episodes.csv").read_text() == "timesteps\n16\n"
+    other = tmp_path / "other"
+    other.mkdir()
+    with pytest.raises(PolicyError, match="held already holds a training run"):  # resumed into it
+        train(("cog-simple",), True, 64, 0, held, _tiny(), resume=other, progress=False)
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "run.json").write_text("{bad")

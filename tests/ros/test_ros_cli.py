@@ -189,3 +189,7 @@ def test_an_output_file_check_leaves_files_as_they_were(tmp_path: Path) -> None:
     output_file(str(new), "--json")
     output_file(str(old), "--json")
     assert not new.exists() and old.read_text() == "kept"
+    link = tmp_path / "link.json"
+    link.symlink_to(tmp_path / "target.json")  # dangling: a write would create its target
+    output_file(str(link), "--json")
+    assert link.is_symlink() and not (tmp_path / "target.json").exists()

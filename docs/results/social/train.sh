@@ -13,11 +13,14 @@ run() {  # name, then the sango train arguments
   .venv/bin/sango train --no-progress --seed 0 --config "$CFG" --out "runs/$name" "$@"
   echo $(( $(date +%s) - t0 )) > "runs/$name/wall_s"
 }
-run social-mix-grouping --scenario env-1,env-2,env-3 --steps "$STEPS" &
-run social-mix-nogrouping --scenario env-1,env-2,env-3 --no-grouping --steps "$STEPS" &
-run social-cog-grouping --scenario cog-complex --steps "$COG_STEPS" &
-run social-cog-nogrouping --scenario cog-complex --no-grouping --steps "$COG_STEPS" &
-wait
+pids=()
+run social-mix-grouping --scenario env-1,env-2,env-3 --steps "$STEPS" & pids+=($!)
+run social-mix-nogrouping --scenario env-1,env-2,env-3 --no-grouping --steps "$STEPS" & pids+=($!)
+run social-cog-grouping --scenario cog-complex --steps "$COG_STEPS" & pids+=($!)
+run social-cog-nogrouping --scenario cog-complex --no-grouping --steps "$COG_STEPS" & pids+=($!)
+for pid in "${pids[@]}"; do
+  wait "$pid"  # a run that failed (e.g. into a directory that holds one) stops the script here
+done
 cp runs/social-mix-grouping/model.zip sango_policy/sango_policy/models/mosang-eval-grouping.zip
 cp runs/social-mix-nogrouping/model.zip sango_policy/sango_policy/models/mosang-eval-nogrouping.zip
 cp runs/social-cog-grouping/model.zip sango_policy/sango_policy/models/cog-complex-grouping.zip

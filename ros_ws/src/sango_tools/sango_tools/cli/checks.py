@@ -23,12 +23,13 @@ def output_file(path: str | None, flag: str) -> None:
     parent = p.resolve().parent
     if not parent.is_dir():
         raise UsageError(f"{flag} {path}: directory {parent} does not exist")
-    existed = p.exists()
+    target = p.resolve()  # what a write would open (a symlink's target, dangling or not)
+    existed = target.exists()
     try:
-        with p.open("a" if existed else "x"):
+        with target.open("a" if existed else "x"):
             pass
         if not existed:
-            p.unlink()
+            target.unlink()
     except OSError as exc:
         raise UsageError(f"{flag} {path}: cannot be written ({exc.strerror or exc})") from None
 

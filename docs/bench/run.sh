@@ -48,3 +48,5 @@ bash docs/bench/rounds.sh 56daca6 11 train --scenario env-1,env-2,env-3 --policy
 bash docs/bench/rounds.sh 56daca6 5 sim --scenario cog-complex --ceiling > "$B/sim-cog-complex-rounds-56daca6.json"
 .venv/bin/python docs/bench/start_elsewhere.py 6 > "$B/start-elsewhere.txt"
 .venv/bin/python docs/bench/reset_cost.py 56daca6 5 > "$B/reset-cost-56daca6.txt"
+.venv/bin/sango bench train --scenario env-1,env-2,env-3 --policy "$M" --rounds 21 --json "$B/train-mix-shipped-21-rounds-6225642.json"
+bash docs/bench/rounds.sh 56daca6 11 train --scenario env-1,env-2,env-3 --policy "$M" --rounds 1 > "$B/train-mix-shipped-rounds-56daca6-at-6225642.json"

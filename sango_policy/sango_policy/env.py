@@ -146,10 +146,25 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     def _start(self, spare: bool) -> tuple[int, SangoWorld]:
         """Draw the next episode's scenario and seed from ``np_random`` and start it on a
         world of that scenario (``spare``: not one that runs or holds an episode)."""
-        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+        k = self._draw_scenario()
         world = self._world_of(k, spare)
-        world.begin(int(self.np_random.integers(2**31 - 1)))
+        world.begin(self._draw_seed())
         return k, world
+
+    def _draw_scenario(self) -> int:
+        """The next episode's scenario: the first of its two draws from ``np_random``."""
+        return int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
+
+    def _draw_seed(self) -> int:
+        """The next episode's seed: the second draw, after its scenario's."""
+        return int(self.np_random.integers(2**31 - 1))
+
+    def _ahead_full(self, ahead: int) -> bool:
+        """Whether ``ahead`` episodes are prepared or drawn already, or the last start ahead
+        failed (its error waits for its reset)."""
+        return len(self._prepared) >= ahead or bool(
+            self._prepared and isinstance(self._prepared[-1], Exception)
+        )
 
     def _world_of(self, k: int, spare: bool) -> SangoWorld:
         """A world of scenario ``k`` to start an episode on: with ``spare``, not the running
@@ -195,12 +210,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         """Draw the next episode that seedless resets will start, as :meth:`prepare_next`
         does, for another process to start (:meth:`start_here` there, with this env's
         scenarios); None when ``ahead`` episodes are prepared or drawn already."""
-        if len(self._prepared) >= ahead or (
-            self._prepared and isinstance(self._prepared[-1], Exception)
-        ):
+        if self._ahead_full(ahead):
             return None
-        k = int(self.np_random.integers(len(self.worlds))) if len(self.worlds) > 1 else 0
-        entry = StartElsewhere(k, int(self.np_random.integers(2**31 - 1)))
+        k = self._draw_scenario()
+        entry = StartElsewhere(k, self._draw_seed())
         self._prepared.append(entry)
         return entry
 
@@ -239,9 +252,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
                 except Exception as exc:
                     self._prepared[i] = exc
                 return True
-        if len(self._prepared) >= ahead or (
-            self._prepared and isinstance(self._prepared[-1], Exception)
-        ):
+        if self._ahead_full(ahead):
             return False
         try:
             self._prepared.append(self._start(spare=True))

@@ -110,7 +110,9 @@ MAILBOX_SLOTS = 8
 """Started episodes a helper can have waiting for the learner: the learner's two envs with
 PREPARE_AHEAD each."""
 MAILBOX_SLOT_BYTES = 4 << 20
-"""Each one's room: 1.4 MB is env-3's simulator; a bigger one is started by the learner."""
+"""Each one's room. A blueprint's started simulator is mostly the robot's goal field, 16 bytes
+a cell of its grid (env-3's 212 x 282 cells: under 1 MB); a bigger one is started by the
+learner."""
 
 
 class _StepChannel:

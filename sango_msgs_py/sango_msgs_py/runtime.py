@@ -3,7 +3,8 @@
 :func:`run_node` is the Jazzy ``main()`` pattern (``rclpy.init``; spin; on Ctrl-C or
 external shutdown destroy the node and ``try_shutdown``) with the executor a node's
 read-only ``executor`` parameter picks: ``single`` (SingleThreadedExecutor) or ``events``
-(rclpy.experimental.EventsExecutor).
+(rclpy.experimental.EventsExecutor). Ctrl-C and SIGTERM only ask for the stop
+(:mod:`sango_msgs_py.stop`): rclpy shuts the context down, and the spin returns.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from sango_sim.params import param
+
+from .stop import StopSignals
 
 EXECUTORS = ("single", "events")
 EVENTS_POLL_S = 0.1
@@ -89,20 +92,33 @@ def interrupted(exc: BaseException) -> bool:
     return False
 
 
-def run_node(factory: Callable[[], Any], name: str, args: Sequence[str] | None = None) -> int:
+def run_node(
+    factory: Callable[[], Any],
+    name: str,
+    args: Sequence[str] | None = None,
+    stop: StopSignals | None = None,
+) -> int:
     """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or shutdown.
 
-    Returns 0 on a normal stop and 2 when the node refused to start (the reason is logged as
-    one ``error:`` line).
+    ``stop``: the entry point's :class:`~sango_msgs_py.stop.StopSignals`, else they are
+    installed here, before ``rclpy.init`` so that rclpy's handlers call them. Returns 0 on a
+    normal stop and 2 when the node refused to start (the reason is logged as one ``error:``
+    line).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    if stop is None:
+        stop = StopSignals().install()
     rclpy.init(args=list(args) if args is not None else None)
     node = None
     code = 0
     try:
+        if stop:  # asked before rclpy's handlers were there to shut the context down
+            return 0
         node = factory()
+        if stop:  # asked while the node was built: do not spin it
+            return 0
         executor = make_executor(node.executor_kind)
         if node.executor_kind == "events":
             # EventsExecutor.spin() and spin_once() without a timeout run in C++ and never

@@ -40,9 +40,9 @@ STOP_TIMEOUT_S = 5.0
 
 #: (package, executable) -> module for the ``python -m`` fallback (no built workspace).
 NODE_MODULES = {
-    ("sango_sim", "sim_node"): "sango_sim_ros.sim_node",
-    ("sango_grouping", "grouping_node"): "sango_grouping_ros.grouping_node",
-    ("sango_policy", "policy_node"): "sango_policy_ros.policy_node",
+    ("sango_sim", "sim_node"): "sango_sim_ros.entry",
+    ("sango_grouping", "grouping_node"): "sango_grouping_ros.entry",
+    ("sango_policy", "policy_node"): "sango_policy_ros.entry",
 }
 
 #: What each node must have in the graph before it counts as up: (topic, "pub" | "sub").

@@ -1,0 +1,13 @@
+"""The policy_node executable's entry point: Ctrl-C and SIGTERM ask for a stop from its first
+line on, before the node's module and its heavy imports load (:mod:`sango_msgs_py.stop`)."""
+
+from sango_msgs_py import names
+from sango_msgs_py.stop import launch
+
+
+def main() -> int:
+    return launch("sango_policy_ros.policy_node", "PolicyNode", names.POLICY_NODE)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

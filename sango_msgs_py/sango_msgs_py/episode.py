@@ -31,4 +31,6 @@ def episode_from_msg(msg: String) -> dict[str, Any]:
         raise MessageError(f"episode: not JSON ({exc.msg})") from None
     if not isinstance(rec, dict) or any(k not in rec for k in REQUIRED):
         raise MessageError(f"episode: needs the keys {list(REQUIRED)}")
+    if rec["outcome"] not in OUTCOMES:
+        raise MessageError(f"episode: outcome must be one of {OUTCOMES}")
     return rec

@@ -374,14 +374,19 @@ def train(
                 raise ValueError("not a JSON object")
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise PolicyError(f"{resume / 'run.json'}: not a run record ({exc})") from None
-        if reward is None and recorded_run.get("reward"):
-            reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
-        if sim_overrides is None:
-            sim_overrides = recorded_run.get("sim") or None
-        if observation is None and recorded_run.get("observation"):
-            observation = from_dict(
-                ObservationConfig, recorded_run["observation"], prefix="observation."
-            )
+        try:
+            if reward is None and recorded_run.get("reward"):
+                reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
+            if sim_overrides is None:
+                sim_overrides = recorded_run.get("sim") or None
+                if sim_overrides is not None and not isinstance(sim_overrides, dict):
+                    raise ConfigError("sim must be a mapping")
+            if observation is None and recorded_run.get("observation"):
+                observation = from_dict(
+                    ObservationConfig, recorded_run["observation"], prefix="observation."
+                )
+        except ConfigError as exc:
+            raise PolicyError(f"{resume / 'run.json'}: not a run record ({exc})") from None
     if observation is None and resume is not None and (resume / "checkpoint.zip").is_file():
         from .agents.ppo import model_observation_config
 

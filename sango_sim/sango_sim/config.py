@@ -73,6 +73,9 @@ class AgentConfig:
         0.5, "start, goal and the static path to the goal keep this from walls", low=0.0
     )
 
+    def __post_init__(self) -> None:
+        validate_fields(self, "agent.")
+
 
 @dataclass(frozen=True)
 class PeopleConfig:
@@ -135,15 +138,27 @@ class PeopleConfig:
             raise ConfigError("people.weight_astar/sfm/orca must not all be 0")
 
 
+MAX_RANGE_M = 100.0
+"""The longest LiDAR range a config may ask for: the scan samples every ray each half cell,
+so the range sets the memory it takes (and real 2D LiDARs reach tens of metres)."""
+
+
 @dataclass(frozen=True)
 class LidarConfig:
     """The pseudo-LiDAR and the local view."""
 
     n_beams: int = param(360, "beams over 2*pi", low=1, high=4096)
-    range_m: float = param(8.0, "maximum range", low=0.0, low_open=True)
+    range_m: float = param(8.0, "maximum range", low=0.0, low_open=True, high=MAX_RANGE_M)
     view_range_m: float = param(
-        7.0, "people within this distance are in the local view", low=0.0, low_open=True
+        7.0,
+        "people within this distance are in the local view",
+        low=0.0,
+        low_open=True,
+        high=MAX_RANGE_M,
     )
+
+    def __post_init__(self) -> None:
+        validate_fields(self, "lidar.")
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@ place (``dataclasses.fields(cls)[i].metadata``).
 from __future__ import annotations
 
 import dataclasses
+import math
+import reprlib
 import types
 import typing
 from collections.abc import Mapping
@@ -17,6 +19,21 @@ from typing import Any, TypeVar
 from .errors import ConfigError
 
 T = TypeVar("T")
+
+_SHOWN = reprlib.Repr()
+_SHOWN.maxlevel, _SHOWN.maxlist, _SHOWN.maxdict, _SHOWN.maxstring, _SHOWN.maxother = (
+    2,
+    4,
+    4,
+    60,
+    60,
+)
+
+
+def shown(value: Any) -> str:
+    """``repr(value)`` cut short for an error message: a config file's value can be a nest of
+    YAML aliases that would print as gigabytes."""
+    return _SHOWN.repr(value)
 
 
 def param(
@@ -52,11 +69,13 @@ def check_value(prefix: str, f: dataclasses.Field[Any], value: Any) -> None:
     m = f.metadata
     name = prefix + f.name
     if m.get("choices") is not None and value not in m["choices"]:
-        raise ConfigError(f"{name} must be one of {list(m['choices'])}, got {value!r}")
+        raise ConfigError(f"{name} must be one of {list(m['choices'])}, got {shown(value)}")
     if isinstance(value, bool) or not isinstance(value, int | float):
         return
     if value != value:  # NaN
         raise ConfigError(f"{name} must be a number, got NaN")
+    if math.isinf(value):
+        raise ConfigError(f"{name} must be finite, got {value}")
     low, high = m.get("low"), m.get("high")
     if low is not None:
         if m.get("low_open") and not value > low:
@@ -84,7 +103,7 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
         if isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):
-            raise ConfigError(f"{name} must be a mapping, got {value!r}")
+            raise ConfigError(f"{name} must be a mapping, got {shown(value)}")
         return from_dict(tp, value, prefix=name + ".")
     if origin in (types.UnionType, typing.Union):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
@@ -93,25 +112,25 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
         return _coerce(name, args[0], value)
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{name} must be true or false, got {value!r}")
+            raise ConfigError(f"{name} must be true or false, got {shown(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 return int(value)
-            raise ConfigError(f"{name} must be an integer, got {value!r}")
+            raise ConfigError(f"{name} must be an integer, got {shown(value)}")
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{name} must be a number, got {value!r}")
+            raise ConfigError(f"{name} must be a number, got {shown(value)}")
         return float(value)
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{name} must be a string, got {value!r}")
+            raise ConfigError(f"{name} must be a string, got {shown(value)}")
         return value
     if origin is tuple:
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{name} must be a list, got {value!r}")
+            raise ConfigError(f"{name} must be a list, got {shown(value)}")
         targs = typing.get_args(tp)
         inner: Any = targs[0] if targs else float
         return tuple(_coerce(f"{name}[{i}]", inner, v) for i, v in enumerate(value))
@@ -120,6 +139,9 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
 
 def from_dict(cls: type[T], data: Mapping[str, Any], prefix: str = "") -> T:
     """Build ``cls`` from a (nested) mapping; unknown keys are an error naming the key."""
+    if not isinstance(data, Mapping):
+        what = prefix.rstrip(".") or "the config"
+        raise ConfigError(f"{what} must be a mapping, got {shown(data)}")
     hints = _field_types(cls)
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     kwargs: dict[str, Any] = {}
@@ -175,6 +197,8 @@ def load_yaml(path: str | Path) -> dict[str, Any]:
         text = p.read_text()
     except OSError as exc:
         raise ConfigError(f"{p}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not a YAML file (not UTF-8 text)") from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -10,6 +10,7 @@ import base64
 import contextlib
 import io
 import json
+import os
 import pickle
 import subprocess
 import sys
@@ -144,6 +145,35 @@ def test_a_hostile_tensor_file_is_refused(tmp_path) -> None:
         load_ppo(_write(tmp_path / "tensors.zip", entries))
     assert "\n" not in str(err.value)
     assert not marker.exists()
+
+
+class _System:
+    """Pickles as a call of os.system (module posix, which torch blocks by name)."""
+
+    def __reduce__(self) -> tuple[object, tuple[str]]:
+        return os.system, ("true",)
+
+
+@pytest.mark.parametrize(
+    ("payload", "reason"),
+    [(_System(), "posix.system"), (b"\x80\x02garbage", "Unsupported operand")],
+    ids=["blocked-module", "garbage"],
+)
+def test_a_refused_tensor_file_says_why_not_how_to_unblock_it(tmp_path, payload, reason) -> None:
+    """torch words its refusals differently by cause (and version); the one line says the
+    reason, never torch's advice to load without weights_only."""
+    entries = _entries(SOURCE)
+    if isinstance(payload, bytes):
+        entries["pytorch_variables.pth"] = payload
+    else:
+        buf = io.BytesIO()
+        torch.save(payload, buf)
+        entries["pytorch_variables.pth"] = buf.getvalue()
+    with pytest.raises(PolicyError) as err:
+        load_ppo(_write(tmp_path / "refused.zip", entries))
+    text = str(err.value)
+    assert "\n" not in text and reason in text.split("refused by weights_only loading: ")[1]
+    assert "False" not in text, text
 
 
 def test_tensors_load_weights_only(monkeypatch) -> None:

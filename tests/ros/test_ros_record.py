@@ -258,6 +258,87 @@ def test_render_draws_the_recorded_run(demo_run: tuple[Path, str, Bag], tmp_path
     assert len({f.tobytes() for f in frames}) > 1, "the robot moves between frames"
 
 
+def _mutated_copy(bag_dir: Path, out: Path, mutate: Any) -> Path:
+    """A copy of the bag at ``bag_dir`` whose messages pass through ``mutate(topic, msgtype,
+    data)`` -> (msgtype, data): a hostile or damaged bag made from a real one."""
+    from rosbags.rosbag2 import Reader, Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+
+    writer = Writer(out, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    conns: dict[tuple[str, str], Any] = {}
+    with Reader(bag_dir) as reader:
+        for conn, stamp, data in reader.messages():
+            msgtype, data = mutate(conn.topic, conn.msgtype, data)
+            key = (conn.topic, msgtype)
+            if key not in conns:
+                conns[key] = writer.add_connection(
+                    conn.topic, msgtype, msgdef="string data", rihs01="RIHS01_" + "0" * 64
+                )
+            writer.write(conns[key], stamp, data)
+    writer.close()
+    return out
+
+
+def test_render_never_imports_what_a_bag_names_as_a_type(
+    demo_run: tuple[Path, str, Bag], tmp_path: Path
+) -> None:
+    """A bag's metadata names each topic's type; render reads only the types it draws, so a
+    type naming some other module (here one beside the bag, on the path of ``python -m``) is
+    refused, and that module never runs."""
+    bag_dir, _, _ = demo_run
+    pkg = tmp_path / "evilpkg"
+    (pkg / "msg").mkdir(parents=True)
+    marker = tmp_path / "imported"
+    for init in (pkg / "__init__.py", pkg / "msg" / "__init__.py"):
+        init.write_text(f"open({str(marker)!r}, 'w').close()\nclass X: pass\n")
+    bag = _mutated_copy(
+        bag_dir,
+        tmp_path / "bag",
+        lambda topic, msgtype, data: (
+            ("evilpkg/msg/X", data) if topic == "/odom" else (msgtype, data)
+        ),
+    )
+    out = subprocess.run(
+        sango("render", "--bag", str(bag), "--out", str(tmp_path / "x.gif")),
+        capture_output=True, text=True, timeout=120, cwd=tmp_path,
+    )  # fmt: skip
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert "/odom holds 'evilpkg/msg/X' messages, not nav_msgs/msg/Odometry" in out.stderr
+    assert not marker.exists(), "the bag's type name imported a module"
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_render_names_a_damaged_message_in_one_line(
+    demo_run: tuple[Path, str, Bag], tmp_path: Path
+) -> None:
+    bag_dir, _, _ = demo_run
+    bag = _mutated_copy(
+        bag_dir,
+        tmp_path / "bag",
+        lambda topic, msgtype, data: (msgtype, b"\x00\x01\x00\x00garbage") if topic == "/odom"
+        else (msgtype, data),
+    )  # fmt: skip
+    out = subprocess.run(
+        sango("render", "--bag", str(bag), "--out", str(tmp_path / "x.gif")),
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot read the bag at a /odom message" in lines[0], out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_message_class_imports_only_registered_ros_messages() -> None:
+    from sango_tools.record import message_class
+
+    assert message_class("nav_msgs/msg/Odometry").__name__ == "Odometry"
+    for name in ("this/msg/X", "os/path/join", "nav_msgs/msg/NoSuch", "../x/msg/Y", "std_msgs"):
+        with pytest.raises(ImportError):
+            message_class(name)
+    assert "this" not in sys.modules
+
+
 def test_record_command_records_a_graph_that_starts_later(tmp_path: Path) -> None:
     """``sango record --episodes 1 --topics ...`` started before a graph starts here: only
     those topics, /clock time, and the same odom messages an in-test subscriber received."""

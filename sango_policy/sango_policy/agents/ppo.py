@@ -104,13 +104,21 @@ def _one_line(exc: Exception) -> str:
     (long, multi-line) refusal of a ``*.pth`` entry that holds more than tensors, its reason."""
     lines = [ln.strip() for ln in re.sub(r"\x1b\[[0-9;]*m", "", str(exc)).splitlines()]
     lines = [ln for ln in lines if ln]
-    if isinstance(exc, pickle.UnpicklingError):
-        why = next((ln for ln in lines if "WeightsUnpickler error:" in ln), None)
-        if why is not None:
-            why = why.split("WeightsUnpickler error:", 1)[1].split(". ", 1)[0].strip()
-            return (
-                f"a tensor entry holds more than tensors, refused by weights_only loading: {why}"
-            )
+    if isinstance(exc, pickle.UnpicklingError) and lines and "weights only" in lines[0].lower():
+        # torch's first line is its advice to load without weights_only (never take it on
+        # a file someone handed you); the reason is on a later line, after a marker in some
+        # torch versions, and the documentation pointer ends it.
+        marked, other = [], []
+        for ln in lines[1:]:
+            if ln.startswith("Check the documentation"):
+                break
+            if "WeightsUnpickler error:" in ln:  # its first sentence; the rest is advice
+                why = ln.split("WeightsUnpickler error:", 1)[1].split(". ", 1)[0].strip()
+                marked += [why] if why else []
+            elif "weights_only" not in ln:  # the numbered advice mentions it
+                other.append(ln)
+        why = next(iter(marked + other), "no reason given")
+        return f"a tensor entry holds more than tensors, refused by weights_only loading: {why}"
     return f"{type(exc).__name__}: {lines[0] if lines else ''}"
 
 

@@ -36,8 +36,26 @@ def resolve_blueprint(name_or_path: str) -> Path:
     return Path(name_or_path)
 
 
+MAX_BLUEPRINT_PIXELS = 25_000_000
+"""The most pixels a blueprint image, or the grid it is rescaled to, may have: 5,000 x 5,000,
+a 500 m square at 0.1 m cells. A few kilobytes of PNG can declare gigapixels; the grid, its
+flow fields and its LiDAR tables take tens of bytes a cell."""
+
+
+def _too_big(source: str, w: int, h: int, what: str) -> BlueprintError | None:
+    if w * h <= MAX_BLUEPRINT_PIXELS:
+        return None
+    return BlueprintError(
+        f"{source}: {what} {w} x {h} is over the {MAX_BLUEPRINT_PIXELS:,} pixels a blueprint "
+        "may have"
+    )
+
+
 def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
-    """Read an image as 8-bit grey; any failure is a BlueprintError naming the file."""
+    """Read an image as 8-bit grey; any failure is a BlueprintError naming the file.
+
+    Transparent pixels count as white (floor, as on paper), and 16-bit grey is scaled to
+    8 bits (not clipped). The size is checked before the pixels are decoded."""
     from PIL import Image, UnidentifiedImageError
 
     p = Path(path)
@@ -45,25 +63,44 @@ def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
         raise BlueprintError(f"{p}: blueprint file not found")
     try:
         with Image.open(p) as img:
+            err = _too_big(str(p), *img.size, "the image")
+            if err is not None:
+                raise err
             img.load()
-            grey = img.convert("L")
+            if img.mode in ("I;16", "I;16L", "I;16B", "I;16N"):
+                wide = np.asarray(img).astype(np.uint32)
+                return _checked(p, ((wide * 255 + 32767) // 65535).astype(np.uint8))
+            if img.mode in ("RGBA", "LA", "PA") or "transparency" in img.info:
+                rgba = img.convert("RGBA")
+                floor = Image.new("RGBA", rgba.size, (255, 255, 255, 255))
+                grey = Image.alpha_composite(floor, rgba).convert("L")
+            else:
+                grey = img.convert("L")
     except UnidentifiedImageError:
         raise BlueprintError(f"{p}: not an image PIL can read (PNG or JPEG expected)") from None
+    except Image.DecompressionBombError as exc:
+        raise BlueprintError(f"{p}: image too large ({exc})") from None
     except (OSError, SyntaxError, ValueError) as exc:
         raise BlueprintError(f"{p}: corrupt or truncated image ({exc})") from None
-    arr = np.asarray(grey, dtype=np.uint8)
+    return _checked(p, np.asarray(grey, dtype=np.uint8))
+
+
+def _checked(p: Path, arr: NDArray[np.uint8]) -> NDArray[np.uint8]:
     if arr.ndim != 2 or arr.size == 0:
         raise BlueprintError(f"{p}: empty image")
     return arr
 
 
-def _rescale(grey: NDArray[np.uint8], scale: float) -> NDArray[np.uint8]:
+def _rescale(grey: NDArray[np.uint8], scale: float, source: str) -> NDArray[np.uint8]:
     if scale == 1.0:
         return grey
     from PIL import Image
 
     h, w = grey.shape
     nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
+    err = _too_big(source, nw, nh, f"rescaled by world.grid_scale {scale}, the grid")
+    if err is not None:
+        raise err
     img = Image.fromarray(grey).resize((nw, nh), Image.Resampling.BILINEAR)
     return np.asarray(img, dtype=np.uint8)
 
@@ -72,7 +109,7 @@ def blueprint_to_cells(
     grey: NDArray[np.uint8], cfg: WorldConfig, source: str = "<image>"
 ) -> NDArray[np.int8]:
     """Cells (row 0 at the bottom) from a grey image (row 0 at the top, as images are)."""
-    img = _rescale(np.asarray(grey, dtype=np.uint8), cfg.grid_scale)
+    img = _rescale(np.asarray(grey, dtype=np.uint8), cfg.grid_scale, source)
     wall = img < cfg.pixel_threshold
     if cfg.min_wall_area_cells > 0 and wall.any():
         labels, n = ndimage.label(wall, structure=np.ones((3, 3), dtype=bool))

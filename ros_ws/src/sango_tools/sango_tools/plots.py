@@ -10,15 +10,27 @@ import numpy as np
 
 from sango_policy.errors import PolicyError
 
+COLUMNS = ("scenario", "timesteps", "discomfort", "group_intrusion_pct", "return", "success")
+"""The episodes.csv columns the figures draw (``sango train`` writes them)."""
+
 
 def _read(csv_path: Path) -> dict[str, np.ndarray]:
-    with csv_path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        # A run still training, or one killed, may end in a row cut short: rows with a
-        # field missing are left out (every complete row has them all).
-        rows = [r for r in reader if None not in r.values() and None not in r]
+    try:
+        with csv_path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            # A run still training, or one killed, may end in a row cut short: rows with a
+            # field missing are left out (every complete row has them all).
+            rows = [r for r in reader if None not in r.values() and None not in r]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise PolicyError(f"{csv_path}: cannot read it as an episodes log ({exc})") from None
     if not rows:
         raise PolicyError(f"{csv_path}: no episodes logged yet")
+    missing = [c for c in COLUMNS if c not in rows[0]]
+    if missing:
+        raise PolicyError(
+            f"{csv_path}: not a training episodes log (no {', '.join(missing)} column; "
+            "`sango train` writes one)"
+        )
     cols: dict[str, np.ndarray] = {}
     for k in rows[0]:
         vals = [r[k] for r in rows]
@@ -48,8 +60,13 @@ def make_plots(logs: Path, out: Path) -> list[Path]:
     runs = sorted(p.parent for p in logs.rglob("episodes.csv"))
     if not runs:
         raise PolicyError(f"{logs}: no episodes.csv found under this directory")
+    data = {r.name: _read(r / "episodes.csv") for r in runs}  # every log read before writing
+    for name, cols in data.items():
+        if any(cols[c].dtype.kind != "f" for c in COLUMNS if c != "scenario"):
+            raise PolicyError(
+                f"{name}/episodes.csv: a drawn column holds values that are not numbers"
+            )
     out.mkdir(parents=True, exist_ok=True)
-    data = {r.name: _read(r / "episodes.csv") for r in runs}
     written = []
     for key, title in (
         ("discomfort", "Discomfort progression"),

@@ -30,6 +30,8 @@ import contextlib
 import functools
 import importlib
 import os
+import re
+import sys
 import tempfile
 import threading
 import time
@@ -95,9 +97,44 @@ def check_out_dir(path: str | Path) -> Path:
     return out
 
 
+_TYPE_NAME = re.compile(r"([A-Za-z][A-Za-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)")
+"""A ROS message type name, ``pkg/msg/Type`` (ROS 2's rules for package and type names)."""
+
+
+def _interface_prefixes() -> list[Path]:
+    """Where installed ROS interface packages are registered: $AMENT_PREFIX_PATH, and this
+    environment's prefix (the venv holding rclpy from PyPI)."""
+    paths = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    return [Path(p) for p in (*paths, sys.prefix)]
+
+
+def _registered(pkg: str, name: str) -> bool:
+    """Whether ``pkg/msg/name`` is a message an installed ROS package registers (the ament
+    index's ``rosidl_interfaces`` resource lists each package's interface files)."""
+    for prefix in _interface_prefixes():
+        index = prefix / "share" / "ament_index" / "resource_index" / "rosidl_interfaces" / pkg
+        try:
+            files = index.read_text().split()
+        except (OSError, UnicodeDecodeError):
+            continue
+        if f"msg/{name}.msg" in files or f"msg/{name}.idl" in files:
+            return True
+    return False
+
+
 def message_class(type_name: str) -> Any:
-    """``pkg/msg/Type`` -> the generated rclpy message class (ImportError if not here)."""
-    pkg, kind, name = type_name.split("/")
+    """``pkg/msg/Type`` -> the generated rclpy message class (ImportError if not here).
+
+    The name comes from a bag's metadata or from the graph, so it is untrusted: only a
+    message an installed ROS package registers is imported (any other module name would
+    otherwise be imported, and run, on a bag's say)."""
+    m = _TYPE_NAME.fullmatch(type_name)
+    if m is None:
+        raise ImportError(f"{type_name!r}: not a ROS message type name (pkg/msg/Type)")
+    pkg, name = m.groups()
+    if not _registered(pkg, name):
+        raise ImportError(f"{type_name}: no installed ROS package registers this message")
+    kind = "msg"
     module = importlib.import_module(f"{pkg}.{kind}")
     try:
         return getattr(module, name)
@@ -578,17 +615,29 @@ def open_bag(path: str | Path) -> Reader:
         reader = Reader(p)
         reader.open()
     except (ReaderError, OSError) as exc:
-        raise RecordError(f"{path}: cannot read the bag ({exc})") from None
+        raise RecordError(f"{path}: cannot read the bag ({_first_line(exc)})") from None
     return reader
+
+
+def _first_line(exc: BaseException) -> str:
+    """An exception's message as one line (a YAML error's runs over several)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    return lines[0] if lines else type(exc).__name__
 
 
 def bag_info(path: str | Path) -> BagInfo:
     import yaml
 
     reader = open_bag(path)
-    meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
-    custom = (meta or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {}
     with contextlib.closing(reader):
+        try:
+            meta = yaml.safe_load((Path(path) / "metadata.yaml").read_text())
+        except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+            raise RecordError(f"{path}: cannot read metadata.yaml ({exc})") from None
+        info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
+        custom = (info.get("custom_data") if isinstance(info, dict) else None) or {}
+        if not isinstance(custom, dict):
+            raise RecordError(f"{path}: metadata.yaml: custom_data is not a mapping")
         topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
         return BagInfo(
             Path(path),
@@ -599,23 +648,50 @@ def bag_info(path: str | Path) -> BagInfo:
         )
 
 
+def type_name(cls: Any) -> str:
+    """The ``pkg/msg/Type`` name of a generated rclpy message class."""
+    return f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+
+
 def read_messages(
-    path: str | Path, topics: Iterable[str] | None = None
+    path: str | Path, types: Mapping[str, Any] | None = None
 ) -> Iterator[tuple[str, int, Any]]:
     """(topic, bag timestamp ns, rclpy message) for the bag's messages in time order,
-    deserialized with rclpy (so the sango_msgs_py decoders apply)."""
+    deserialized with rclpy (so the sango_msgs_py decoders apply).
+
+    ``types``: the topics to read, each with the message class it must have; a bag that
+    gives one of them another type is refused (RecordError naming the topic), and no module
+    is imported on the bag's say. Without it, every topic whose type an installed ROS
+    package registers (:func:`message_class`). A bag that cannot be read or decoded part way
+    raises RecordError naming the bag and the topic."""
     from rclpy.serialization import deserialize_message
 
-    wanted = None if topics is None else {full_name(t) for t in topics}
+    wanted = None if types is None else {full_name(t): cls for t, cls in types.items()}
     reader = open_bag(path)
     with contextlib.closing(reader):
-        conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        classes: dict[str, Any] = {}
-        for c in conns:
-            with contextlib.suppress(ImportError, ValueError):
-                classes[c.msgtype] = message_class(c.msgtype)
-        conns = [c for c in conns if c.msgtype in classes]
+        classes: dict[str, Any] = {}  # by topic
+        for c in reader.connections:
+            if wanted is None:
+                with contextlib.suppress(ImportError, ValueError):
+                    classes[c.topic] = message_class(c.msgtype)
+            elif c.topic in wanted:
+                if c.msgtype != type_name(wanted[c.topic]):
+                    raise RecordError(
+                        f"{path}: {c.topic} holds {c.msgtype!r} messages, not "
+                        f"{type_name(wanted[c.topic])}"
+                    )
+                classes[c.topic] = wanted[c.topic]
+        conns = [c for c in reader.connections if c.topic in classes]
         if not conns:
             return
-        for conn, stamp, data in reader.messages(connections=conns):
-            yield conn.topic, stamp, deserialize_message(data, classes[conn.msgtype])
+        topic = ""
+        try:
+            for conn, stamp, data in reader.messages(connections=conns):
+                topic = conn.topic
+                msg = deserialize_message(data, classes[topic])
+                yield topic, stamp, msg
+        except Exception as exc:  # a damaged chunk (zstd, mcap) or message (CDR)
+            where = f" at a {topic} message" if topic else ""
+            raise RecordError(
+                f"{path}: cannot read the bag{where} ({type(exc).__name__}: {_first_line(exc)})"
+            ) from None

@@ -28,6 +28,10 @@ COLUMNS = (
 )
 
 
+def _is_number(v: object) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
 def results_table(paths: list[Path]) -> str:
     """One row per eval JSON: scenario, agent, episodes, then the metric columns."""
     if not paths:
@@ -38,7 +42,7 @@ def results_table(paths: list[Path]) -> str:
     for p in paths:
         try:
             r = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise PolicyError(f"{p}: not an eval JSON ({exc})") from None
         missing = [
             k
@@ -56,6 +60,9 @@ def results_table(paths: list[Path]) -> str:
                 agent += f" [{model}]"
         m = r["metrics"]
         # Files written before a metric existed show n/a in its column.
+        bad = [k for k, _ in COLUMNS if k in m and not _is_number(m[k])]
+        if bad:
+            raise PolicyError(f"{p}: not an eval JSON (metrics {', '.join(bad)}: not numbers)")
         vals = " | ".join(f"{m[k]:.2f}" if k in m else "n/a" for k, _ in COLUMNS)
         rows.append(f"| {r['scenario']} | {agent} | {r['episodes']} | {vals} |")
     return "\n".join(rows)

@@ -6,18 +6,42 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 from sango_tools.cli.errors import UsageError
 
+_INPUTS = ("policy", "config", "blueprint", "bag")
+"""The command-line flags that name files a command reads."""
+_OUTPUTS = ("json", "trajectories", "gif", "out")
+"""... and the ones that name files it writes."""
 
-def output_file(path: str | None, flag: str) -> None:
+
+def _same(a: str, b: str) -> bool:
+    """Whether paths ``a`` and ``b`` are one file (or would be, once written)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return Path(a).resolve() == Path(b).resolve()
+
+
+def output_file(path: str | None, flag: str, args: Any = None) -> None:
     """``path`` (if given) can be written as a file: not a directory, in a directory that
     exists, and opening it for writing works (tried: permission bits do not say it for root
     or for special file systems). An existing file is left as it is; a new one is removed
-    again."""
+    again. With the command's ``args``, it is also none of the files the command reads
+    (``--policy``, ``--config``, ...) and none of its other outputs."""
     if not path:
         return
     p = Path(path)
+    if args is not None:
+        for name in (*_INPUTS, *_OUTPUTS):
+            other = getattr(args, name, None)
+            other_flag = "--" + name
+            if not isinstance(other, str) or not other or other_flag == flag:
+                continue
+            if _same(path, other):
+                what = "reads" if name in _INPUTS else "also writes"
+                raise UsageError(f"{flag} {path}: is the file the command {what} ({other_flag})")
     if p.is_dir():
         raise UsageError(f"{flag} {path}: is a directory, give a file name")
     parent = p.resolve().parent

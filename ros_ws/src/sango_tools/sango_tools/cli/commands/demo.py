@@ -156,16 +156,15 @@ def run(args: argparse.Namespace) -> int:
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.rate_hz <= 0:
-        raise UsageError(f"--rate-hz must be > 0, got {args.rate_hz}")
     if args.domain_id is not None and not 0 <= args.domain_id <= 232:
         raise UsageError(f"--domain-id must be in 0..232, got {args.domain_id}")
     from sango_tools.cli import checks
 
     checks.seed(args.seed)
+    checks.positive(args.rate_hz, "--rate-hz")  # NaN is refused too
     checks.positive(args.timeout_s, "--timeout-s")
     for flag, out in (("--gif", args.gif), ("--json", args.json)):
-        checks.output_file(out, flag)
+        checks.output_file(out, flag, args)
     if args.gif and not args.gif.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--gif {args.gif}: must end in .gif or .mp4")
     if args.bag:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 
 from sango_policy.agents.registry import PLANNED
 from sango_tools.cli.commands.world_args import add_world_args, world_config
@@ -36,22 +37,29 @@ def run(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     checks.seed(args.seed)
-    checks.output_file(args.json, "--json")
-    checks.output_file(args.trajectories, "--trajectories")
+    checks.output_file(args.json, "--json", args)
+    checks.output_file(args.trajectories, "--trajectories", args)
     label, cfg = world_config(args)
 
     def progress(k: int, outcome: str) -> None:
         sys.stderr.write(f"\repisode {k}/{args.episodes}: {outcome:<8}")
         sys.stderr.flush()
 
-    traj = open(args.trajectories, "w") if args.trajectories else None  # noqa: SIM115
+    # The trajectories go to a file beside the target that replaces it once the run is done:
+    # a run that fails or is stopped leaves an existing file as it was, and no partial one.
+    partial = Path(args.trajectories + ".partial") if args.trajectories else None
+    traj = partial.open("w") if partial else None
     try:
         result = evaluate(
             label, cfg, args.episodes, args.seed, args.policy, not args.no_grouping, traj, progress
         )
-    finally:
-        if traj:
+        if traj and partial:
             traj.close()
+            partial.replace(args.trajectories)
+    finally:
+        if traj and partial:
+            traj.close()
+            partial.unlink(missing_ok=True)
     sys.stderr.write("\n")
     print(
         f"{result['scenario']}  policy={result['policy']}  grouping={result['grouping']}  "

@@ -54,17 +54,15 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
+    from sango_tools.cli.checks import domain_id_from_env, positive
     from sango_tools.cli.commands.demo import bag_line
     from sango_tools.cli.errors import UsageError
     from sango_tools.record import BagRecorder, RecordError, check_out_dir
 
-    if args.duration_s is not None and args.duration_s <= 0:
-        raise UsageError(f"--duration-s must be > 0, got {args.duration_s}")
+    positive(args.duration_s, "--duration-s")  # NaN is refused too
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.timeout_s is not None and args.timeout_s <= 0:
-        raise UsageError(f"--timeout-s must be > 0, got {args.timeout_s}")
-    from sango_tools.cli.checks import domain_id_from_env
+    positive(args.timeout_s, "--timeout-s")
 
     domain = args.domain_id if args.domain_id is not None else domain_id_from_env()
     if not 0 <= domain <= 232:

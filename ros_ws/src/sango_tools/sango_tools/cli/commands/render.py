@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--fps must be >= 1, got {args.fps}")
     from sango_tools.cli import checks
 
-    checks.output_file(args.out, "--out")
+    checks.output_file(args.out, "--out", args)
     if args.bag:
         return run_bag(args)
     if args.episode is not None:
@@ -136,6 +136,11 @@ def bag_frames(path: str) -> tuple[Any, list[dict[str, Any]]]:
     episode and the obstacles and groups of the same stamp (else the latest before)."""
     import bisect
 
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import OccupancyGrid, Odometry
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import String
+
     from sango_msgs_py import MessageError, names
     from sango_msgs_py.episode import episode_from_msg
     from sango_msgs_py.grid_map import map_from_msg
@@ -145,17 +150,19 @@ def bag_frames(path: str) -> tuple[Any, list[dict[str, Any]]]:
     from sango_tools.cli.commands.demo import Frames
     from sango_tools.record import full_name, read_messages
 
-    decoders: dict[str, Callable[[Any], Any]] = {
-        full_name(names.MAP): map_from_msg,
-        full_name(names.GOAL_POSE): goal_from_msg,
-        full_name(names.ODOM): odom_from_msg,
-        full_name(names.OBSTACLES): obstacles_from_msg,
-        full_name(names.GROUPS): groups_from_msg,
-        full_name(names.EPISODE): episode_from_msg,
+    # Each topic with the message type the graph gives it (docs/ROS.md) and its decoder.
+    read: dict[str, tuple[Any, Callable[[Any], Any]]] = {
+        full_name(names.MAP): (OccupancyGrid, map_from_msg),
+        full_name(names.GOAL_POSE): (PoseStamped, goal_from_msg),
+        full_name(names.ODOM): (Odometry, odom_from_msg),
+        full_name(names.OBSTACLES): (PointCloud2, obstacles_from_msg),
+        full_name(names.GROUPS): (PointCloud2, groups_from_msg),
+        full_name(names.EPISODE): (String, episode_from_msg),
     }
+    decoders = {topic: decode for topic, (_, decode) in read.items()}
     by_topic: dict[str, dict[int, Any]] = {t: {} for t in decoders}
     outcomes: list[dict[str, Any]] = []
-    for topic, _, msg in read_messages(path, decoders):
+    for topic, _, msg in read_messages(path, {t: cls for t, (cls, _) in read.items()}):
         try:
             data = decoders[topic](msg)
         except MessageError:

@@ -176,6 +176,26 @@ def test_a_refused_tensor_file_says_why_not_how_to_unblock_it(tmp_path, payload,
     assert "False" not in text, text
 
 
+@pytest.mark.parametrize("arch", [[100_000, 100_000], "foo", {"pi": [64] * 40}, [True]])
+def test_a_network_too_big_to_build_is_refused_before_it_is_built(tmp_path, arch) -> None:
+    """SB3 builds the policy from ``policy_kwargs`` before it reads the weights: a few bytes
+    of JSON asking for 10**10 parameters would take the machine's memory."""
+    entries = _entries(SOURCE)
+    data = json.loads(entries["data"])
+    data["policy_kwargs"] = {"net_arch": arch}
+    entries["data"] = json.dumps(data).encode()
+    with pytest.raises(PolicyError, match=r"arch\.zip: policy_kwargs\.net_arch .* not a network"):
+        load_ppo(_write(tmp_path / "arch.zip", entries))
+
+
+def test_a_zip_declaring_more_than_a_model_holds_is_refused(tmp_path, monkeypatch) -> None:
+    import sango_policy.agents.ppo as ppo
+
+    monkeypatch.setattr(ppo, "MAX_MODEL_BYTES", 100_000)  # the source holds about 1 MB
+    with pytest.raises(PolicyError, match=r"bytes uncompressed, over the 100,000"):
+        load_ppo(SOURCE)
+
+
 def test_tensors_load_weights_only(monkeypatch) -> None:
     calls: list[dict[str, object]] = []
     real = torch.load

@@ -329,6 +329,26 @@ def test_render_names_a_damaged_message_in_one_line(
     assert "Traceback" not in out.stderr
 
 
+def test_render_refuses_a_file_compressed_bag(
+    demo_run: tuple[Path, str, Bag], tmp_path: Path
+) -> None:
+    """Reading one, rosbags decompresses each whole file to disk first: a small bag could
+    fill it. Refused before anything is decompressed."""
+    import shutil
+
+    bag_dir, _, _ = demo_run
+    bag = tmp_path / "bag"
+    shutil.copytree(bag_dir, bag)
+    meta = bag / "metadata.yaml"
+    text = re.sub(r"compression_mode: .*", "compression_mode: file", meta.read_text())
+    meta.write_text(re.sub(r"compression_format: .*", "compression_format: zstd", text))
+    out = subprocess.run(
+        sango("render", "--bag", str(bag), "--out", str(tmp_path / "x.gif")),
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert out.returncode == 2 and "file-compressed bags are not read here" in out.stderr
+
+
 def test_message_class_imports_only_registered_ros_messages() -> None:
     from sango_tools.record import message_class
 

@@ -63,6 +63,33 @@ def load_model(path: str | Path, expected: gym.spaces.Dict) -> Any:
     return model
 
 
+MAX_MODEL_BYTES = 256 * 2**20
+"""The most a model zip may hold uncompressed (a shipped one holds about 1 MB): a small zip
+can declare gigabytes."""
+MAX_LAYER_WIDTH, MAX_LAYERS = 4096, 16
+"""The largest network a model's ``net_arch`` may ask for; SB3 builds it before it reads the
+weights, so a zip of a few bytes could otherwise ask for terabytes."""
+
+
+def _check_net_arch(p: Path, kwargs: Any) -> None:
+    """A PolicyError naming the file unless ``policy_kwargs``' ``net_arch`` is a list of at
+    most MAX_LAYERS widths of 1..MAX_LAYER_WIDTH, or a mapping of ``pi``/``vf`` to such lists."""
+    if not isinstance(kwargs, dict) or "net_arch" not in kwargs:
+        return
+    arch = kwargs["net_arch"]
+    nets = arch.values() if isinstance(arch, dict) and set(arch) <= {"pi", "vf"} else [arch]
+    for net in nets:
+        if not (
+            isinstance(net, list)
+            and len(net) <= MAX_LAYERS
+            and all(type(w) is int and 1 <= w <= MAX_LAYER_WIDTH for w in net)
+        ):
+            raise PolicyError(
+                f"{p}: policy_kwargs.net_arch {str(arch)[:80]} is not a network this loads "
+                f"(at most {MAX_LAYERS} layers of 1 to {MAX_LAYER_WIDTH} units)"
+            )
+
+
 def load_ppo(path: str | Path, env: Any = None) -> Any:
     """``PPO.load(path, env=env, device="cpu")`` without unpickling anything from the file.
 
@@ -82,9 +109,16 @@ def load_ppo(path: str | Path, env: Any = None) -> Any:
     raw = p.read_bytes()
     try:
         with zipfile.ZipFile(io.BytesIO(raw)) as z:
+            held = sum(i.file_size for i in z.infolist())  # zipfile reads no more than this
+            if held > MAX_MODEL_BYTES:
+                raise PolicyError(
+                    f"{p}: the zip holds {held:,} bytes uncompressed, over the "
+                    f"{MAX_MODEL_BYTES:,} a model may"
+                )
             data = json.loads(z.read("data"))
             if not isinstance(data, dict):
                 raise ValueError("the 'data' entry is not a JSON object")
+            _check_net_arch(p, data.get("policy_kwargs"))
             obs_cfg = _zip_observation_config(z, p)
     except PolicyError:
         raise

@@ -611,12 +611,29 @@ def open_bag(path: str | Path) -> Reader:
     p = Path(path)
     if not (p / "metadata.yaml").is_file():
         raise RecordError(f"{path}: not a rosbag2 directory (no metadata.yaml)")
+    if _compression_mode(p) == "file":
+        # rosbags would decompress each whole file to disk on opening: a small bag could fill
+        # it. `sango record` compresses inside the file (mcap chunks) instead.
+        raise RecordError(f"{path}: file-compressed bags are not read here")
     try:
         reader = Reader(p)
         reader.open()
     except (ReaderError, OSError) as exc:
         raise RecordError(f"{path}: cannot read the bag ({_first_line(exc)})") from None
     return reader
+
+
+def _compression_mode(bag: Path) -> str:
+    """The ``compression_mode`` a bag's metadata.yaml declares ('' if none or unreadable: the
+    Reader then says what is wrong with it)."""
+    import yaml
+
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())
+        mode = meta["rosbag2_bagfile_information"].get("compression_mode") or ""
+    except Exception:  # any malformed metadata.yaml: the Reader reports it
+        return ""
+    return str(mode).lower()
 
 
 def _first_line(exc: BaseException) -> str:

@@ -392,7 +392,9 @@ class Frames:
                 self.grid,
                 self.goal.xy,
                 odom.xy,
-                list(self.trail),
+                # The episode's trail so far: its list (only appended to, and replaced at a new
+                # goal) and its length now, not a copy (copies grow with the square of the steps).
+                (self.trail, len(self.trail)),
                 people,
                 radius,
                 groups,
@@ -441,7 +443,10 @@ class Frames:
         images = []
         grids: dict[int, GridMap] = {}
         prev: list[Any] = []
-        for k, (grid, goal, agent, trail, people, radius, groups, _, _) in enumerate(self.frames):
+        for k, (grid, goal, agent, (path, n), people, radius, groups, _, _) in enumerate(
+            self.frames
+        ):
+            trail = path[:n]
             visible = [g for g in groups if g.visible]
             if k % stride == 0:
                 gm = grids.setdefault(id(grid), GridMap(grid.cells, grid.resolution_m))

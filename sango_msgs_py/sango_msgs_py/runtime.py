@@ -116,9 +116,8 @@ def run_node(
     try:
         if stop:  # asked before rclpy's handlers were there to shut the context down
             return 0
-        node = factory()
-        if stop:  # asked while the node was built: do not spin it
-            return 0
+        with stop.interruptible():  # a stop ends the build at once (KeyboardInterrupt)
+            node = factory()
         executor = make_executor(node.executor_kind)
         if node.executor_kind == "events":
             # EventsExecutor.spin() and spin_once() without a timeout run in C++ and never

@@ -73,9 +73,6 @@ class AgentConfig:
         0.5, "start, goal and the static path to the goal keep this from walls", low=0.0
     )
 
-    def __post_init__(self) -> None:
-        validate_fields(self, "agent.")
-
 
 @dataclass(frozen=True)
 class PeopleConfig:
@@ -157,9 +154,6 @@ class LidarConfig:
         high=MAX_RANGE_M,
     )
 
-    def __post_init__(self) -> None:
-        validate_fields(self, "lidar.")
-
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -174,3 +168,7 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        # The robot's and the sensor's fields are checked as parts of a simulation (the
+        # policy node models a real scan with a LidarConfig of any size, as it always did).
+        validate_fields(self.agent, "agent.")
+        validate_fields(self.lidar, "lidar.")

@@ -74,7 +74,7 @@ def check_value(prefix: str, f: dataclasses.Field[Any], value: Any) -> None:
         return
     if value != value:  # NaN
         raise ConfigError(f"{name} must be a number, got NaN")
-    if math.isinf(value):
+    if isinstance(value, float) and math.isinf(value):
         raise ConfigError(f"{name} must be finite, got {value}")
     low, high = m.get("low"), m.get("high")
     if low is not None:

@@ -66,6 +66,27 @@ def test_infinite_or_huge_values_name_the_parameter(tmp_path, section, text, nam
     one_error_line(r, named)
 
 
+def test_an_integer_too_large_for_a_float_names_the_parameter(tmp_path: Path) -> None:
+    y = tmp_path / "c.yaml"
+    y.write_text("people:\n  n_dynamic: " + "9" * 400 + "\n")
+    r = sango(
+        "eval", "--scenario", "env-1", "--episodes", "1", "--policy", "greedy", "--config", str(y)
+    )
+    one_error_line(r, "people.n_dynamic must be <= 5000")
+
+
+def test_the_lidar_limits_hold_for_simulations_not_for_a_real_scan() -> None:
+    """The policy node models a robot's real scan (any range, any beam count) with a
+    LidarConfig; only a simulation's sensor is held to the limits."""
+    from sango_sim.config import LidarConfig
+
+    LidarConfig(n_beams=5000, range_m=150.0)
+    with pytest.raises(ConfigError, match=r"lidar\.range_m must be <= 100\.0"):
+        SimConfig(lidar=LidarConfig(range_m=150.0))
+    with pytest.raises(ConfigError, match=r"lidar\.n_beams must be <= 4096"):
+        SimConfig(lidar=LidarConfig(n_beams=5000))
+
+
 def test_a_config_that_is_not_text_names_the_file(tmp_path: Path) -> None:
     y = tmp_path / "c.yaml"
     y.write_bytes(b"\xff\xfe\x00binary")
@@ -118,6 +139,10 @@ def test_16_bit_and_transparent_blueprints_read_as_drawn(tmp_path: Path) -> None
     Image.fromarray(rgba, "RGBA").save(tmp_path / "alpha.png")
     grey = blueprint.load_blueprint(tmp_path / "alpha.png")
     assert grey[0, 0] == 255 and grey[7, 7] == 0
+    wide[:, :2] = 0
+    Image.fromarray(wide).save(tmp_path / "w16t.png", transparency=0)  # tRNS: level 0 is clear
+    grey = blueprint.load_blueprint(tmp_path / "w16t.png")
+    assert grey[0, 0] == 255 and grey[7, 7] == 78
 
 
 def test_a_failed_eval_leaves_the_trajectories_file_as_it_was(tmp_path: Path) -> None:
@@ -134,6 +159,20 @@ def test_a_failed_eval_leaves_the_trajectories_file_as_it_was(tmp_path: Path) ->
               "--trajectories", str(traj))  # fmt: skip
     assert r.returncode == 0, r.stderr
     assert '"kept"' not in traj.read_text() and traj.read_text().count("\n") > 1
+
+
+def test_trajectories_through_a_symlink_replace_its_target(tmp_path: Path) -> None:
+    target = tmp_path / "target.jsonl"
+    target.write_text("old\n")
+    target.chmod(0o640)
+    link = tmp_path / "link.jsonl"
+    link.symlink_to(target.name)
+    r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", "greedy",
+              "--trajectories", str(link))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert link.is_symlink() and target.read_text().count("\n") > 1
+    assert target.stat().st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.jsonl", "target.jsonl"]
 
 
 @pytest.mark.parametrize(

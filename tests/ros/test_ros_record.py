@@ -349,11 +349,42 @@ def test_render_refuses_a_file_compressed_bag(
     assert out.returncode == 2 and "file-compressed bags are not read here" in out.stderr
 
 
+def test_bag_info_refuses_custom_data_that_is_not_strings(
+    demo_run: tuple[Path, str, Bag], tmp_path: Path
+) -> None:
+    """A nest of YAML aliases in custom_data would print as gigabytes (9**8 strings here)."""
+    import shutil
+
+    from sango_tools.record import RecordError, bag_info
+
+    bag_dir, _, _ = demo_run
+    bag = tmp_path / "bag"
+    shutil.copytree(bag_dir, bag)
+    meta = bag / "metadata.yaml"
+    lol = "x0: &x0 [" + ", ".join(['"xxxxxxxx"'] * 9) + "]\n"
+    for i in range(1, 9):
+        lol += f"x{i}: &x{i} [" + ", ".join([f"*x{i - 1}"] * 9) + "]\n"
+    text = meta.read_text()
+    text = re.sub(r"custom_data:\n", "custom_data:\n    bomb: *x8\n", text, count=1)
+    meta.write_text(lol + text)
+    with pytest.raises(RecordError, match="custom_data is not a mapping of strings"):
+        bag_info(bag)
+
+
 def test_message_class_imports_only_registered_ros_messages() -> None:
     from sango_tools.record import message_class
 
     assert message_class("nav_msgs/msg/Odometry").__name__ == "Odometry"
-    for name in ("this/msg/X", "os/path/join", "nav_msgs/msg/NoSuch", "../x/msg/Y", "std_msgs"):
+    assert message_class("std_srvs/srv/Trigger_Event").__name__ == "Trigger_Event"
+    for name in (
+        "this/msg/X",
+        "os/path/join",
+        "nav_msgs/msg/NoSuch",
+        "../x/msg/Y",
+        "std_msgs",
+        "std_srvs/srv/Trigger",  # a service, not a message
+        "nav_msgs/msg/Odometry_Event",
+    ):
         with pytest.raises(ImportError):
             message_class(name)
     assert "this" not in sys.modules

@@ -1,5 +1,5 @@
 """Ctrl-C and SIGTERM stop a node process cleanly at any moment of its life: while its module
-still imports (numba, torch), and while it spins. Real executables, as ``ros2 run`` starts
+still imports (numba), and while it spins. Real executables, as ``ros2 run`` starts
 them (sango_msgs_py.stop)."""
 
 from __future__ import annotations
@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -36,7 +37,7 @@ def _mapped(pid: int) -> str:
 
 def _start_importing(package: str, executable: str) -> subprocess.Popen[bytes]:
     """The installed executable, started on a private domain, once it has loaded llvmlite:
-    the node's module is importing numba then, with torch and the rest still to come (a
+    the node's module is importing numba then, with the project's modules still to come (a
     second or more of imports)."""
     exe = installed_executable(package, executable)
     env = workspace_env()
@@ -59,22 +60,31 @@ def _start_importing(package: str, executable: str) -> subprocess.Popen[bytes]:
 def test_a_stop_while_the_node_imports_exits_0_without_a_traceback(sig: int) -> None:
     proc = _start_importing("sango_policy", "policy_node")
     os.killpg(proc.pid, sig)
-    torch_then = "libtorch" in _mapped(proc.pid)
     out = proc.communicate(timeout=STARTUP_S)[0].decode(errors="replace")
-    assert not torch_then  # the import was still under way when the signal came
     assert proc.returncode == 0, out
     assert "Traceback" not in out and "KeyboardInterrupt" not in out, out
     assert "[policy_node]" not in out, out  # the node never started
 
 
-def test_a_second_ctrl_c_during_the_import_forces_the_stop() -> None:
-    proc = _start_importing("sango_policy", "policy_node")
-    os.killpg(proc.pid, signal.SIGINT)
-    time.sleep(0.05)  # two separate Ctrl-Cs, not one coalesced signal
-    os.killpg(proc.pid, signal.SIGINT)
-    out = proc.communicate(timeout=STARTUP_S)[0].decode(errors="replace")
-    assert proc.returncode == 130, out
-    assert "Traceback" not in out, out
+def test_a_second_ctrl_c_during_the_import_forces_the_stop(tmp_path: Path) -> None:
+    """The entry point on a node module whose import is Ctrl-C'd twice (it signals itself,
+    so each signal is handled before the next: two sent from outside during one long C call
+    would be handled as one): exit 130, no traceback, and the rest of the import never runs."""
+    (tmp_path / "slow_node.py").write_text(
+        "import os, signal\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "print('import went on')\n"
+    )
+    code = (
+        "import sys\n"
+        f"sys.path.insert(0, {str(tmp_path)!r})\n"
+        "from sango_msgs_py.stop import launch\n"
+        "sys.exit(launch('slow_node', 'Node', 'slow_node'))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 130, out.stdout + out.stderr
+    assert "Traceback" not in out.stderr and "import went on" not in out.stdout
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -89,3 +99,34 @@ def test_a_stop_while_the_nodes_spin_exits_0(sig: int) -> None:
         g.stop()
     assert codes == {"sim_node": 0, "policy_node": 0}, logs
     assert not any("Traceback" in text for text in logs.values()), logs
+
+
+def test_stop_signals_record_then_force_and_interrupt_a_build() -> None:
+    """In a child process (signal handlers are per process): the first signal of either kind
+    is recorded, the second raises; inside ``interruptible`` the first one raises."""
+    import subprocess as sp
+
+    code = (
+        "import os, signal\n"
+        "from sango_msgs_py.stop import StopSignals\n"
+        "s = StopSignals().install()\n"
+        "os.kill(os.getpid(), signal.SIGTERM)\n"
+        "print('recorded', bool(s))\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "except KeyboardInterrupt:\n"
+        "    print('second forces')\n"
+        "t = StopSignals().install()\n"
+        "try:\n"
+        "    with t.interruptible():\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "        print('not interrupted')\n"
+        "except KeyboardInterrupt:\n"
+        "    print('build interrupted', t.received == [signal.SIGTERM])\n"
+    )
+    out = sp.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split("\n")[:3] == [
+        "recorded True",
+        "second forces",
+        "build interrupted True",
+    ], out.stdout + out.stderr

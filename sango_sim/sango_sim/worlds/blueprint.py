@@ -8,6 +8,7 @@ One image pixel is one cell at ``grid_scale`` 1.
 
 from __future__ import annotations
 
+import warnings
 from importlib import resources
 from pathlib import Path
 
@@ -62,14 +63,22 @@ def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
     if not p.is_file():
         raise BlueprintError(f"{p}: blueprint file not found")
     try:
-        with Image.open(p) as img:
+        with warnings.catch_warnings():
+            # PIL warns from 89 M pixels on, before the size check below refuses them
+            warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            img = Image.open(p)
+        with img:
             err = _too_big(str(p), *img.size, "the image")
             if err is not None:
                 raise err
             img.load()
             if img.mode in ("I;16", "I;16L", "I;16B", "I;16N"):
                 wide = np.asarray(img).astype(np.uint32)
-                return _checked(p, ((wide * 255 + 32767) // 65535).astype(np.uint8))
+                grey8 = ((wide * 255 + 32767) // 65535).astype(np.uint8)
+                clear = img.info.get("transparency")
+                if isinstance(clear, int):  # a tRNS grey level: those pixels are floor
+                    grey8[wide == clear] = 255
+                return _checked(p, grey8)
             if img.mode in ("RGBA", "LA", "PA") or "transparency" in img.info:
                 rgba = img.convert("RGBA")
                 floor = Image.new("RGBA", rgba.size, (255, 255, 255, 255))
@@ -78,8 +87,10 @@ def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
                 grey = img.convert("L")
     except UnidentifiedImageError:
         raise BlueprintError(f"{p}: not an image PIL can read (PNG or JPEG expected)") from None
-    except Image.DecompressionBombError as exc:
-        raise BlueprintError(f"{p}: image too large ({exc})") from None
+    except Image.DecompressionBombError:  # PIL's own limit, far above ours
+        raise BlueprintError(
+            f"{p}: the image is over the {MAX_BLUEPRINT_PIXELS:,} pixels a blueprint may have"
+        ) from None
     except (OSError, SyntaxError, ValueError) as exc:
         raise BlueprintError(f"{p}: corrupt or truncated image ({exc})") from None
     return _checked(p, np.asarray(grey, dtype=np.uint8))

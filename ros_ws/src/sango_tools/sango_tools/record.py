@@ -97,8 +97,9 @@ def check_out_dir(path: str | Path) -> Path:
     return out
 
 
-_TYPE_NAME = re.compile(r"([A-Za-z][A-Za-z0-9_]*)/msg/([A-Z][A-Za-z0-9]*)")
-"""A ROS message type name, ``pkg/msg/Type`` (ROS 2's rules for package and type names)."""
+_TYPE_NAME = re.compile(r"([A-Za-z][A-Za-z0-9_]*)/(msg|srv|action)/([A-Z][A-Za-z0-9]*)(_\w+)?")
+"""A ROS message type name: ``pkg/msg/Type``, or one a service or an action defines
+(``pkg/srv/Type_Event``, ``pkg/action/Type_FeedbackMessage``): ROS 2's rules for names."""
 
 
 def _interface_prefixes() -> list[Path]:
@@ -108,8 +109,8 @@ def _interface_prefixes() -> list[Path]:
     return [Path(p) for p in (*paths, sys.prefix)]
 
 
-def _registered(pkg: str, name: str) -> bool:
-    """Whether ``pkg/msg/name`` is a message an installed ROS package registers (the ament
+def _registered(pkg: str, kind: str, name: str) -> bool:
+    """Whether an installed ROS package registers the interface ``pkg/kind/name`` (the ament
     index's ``rosidl_interfaces`` resource lists each package's interface files)."""
     for prefix in _interface_prefixes():
         index = prefix / "share" / "ament_index" / "resource_index" / "rosidl_interfaces" / pkg
@@ -117,7 +118,7 @@ def _registered(pkg: str, name: str) -> bool:
             files = index.read_text().split()
         except (OSError, UnicodeDecodeError):
             continue
-        if f"msg/{name}.msg" in files or f"msg/{name}.idl" in files:
+        if f"{kind}/{name}.{kind}" in files or f"{kind}/{name}.idl" in files:
             return True
     return False
 
@@ -131,10 +132,10 @@ def message_class(type_name: str) -> Any:
     m = _TYPE_NAME.fullmatch(type_name)
     if m is None:
         raise ImportError(f"{type_name!r}: not a ROS message type name (pkg/msg/Type)")
-    pkg, name = m.groups()
-    if not _registered(pkg, name):
+    pkg, kind, base, suffix = m.groups()
+    if (kind == "msg") == bool(suffix) or not _registered(pkg, kind, base):
         raise ImportError(f"{type_name}: no installed ROS package registers this message")
-    kind = "msg"
+    name = base + (suffix or "")
     module = importlib.import_module(f"{pkg}.{kind}")
     try:
         return getattr(module, name)
@@ -633,7 +634,7 @@ def _compression_mode(bag: Path) -> str:
         mode = meta["rosbag2_bagfile_information"].get("compression_mode") or ""
     except Exception:  # any malformed metadata.yaml: the Reader reports it
         return ""
-    return str(mode).lower()
+    return mode.lower() if isinstance(mode, str) else ""  # not str() of an alias nest
 
 
 def _first_line(exc: BaseException) -> str:
@@ -653,8 +654,11 @@ def bag_info(path: str | Path) -> BagInfo:
             raise RecordError(f"{path}: cannot read metadata.yaml ({exc})") from None
         info = meta.get("rosbag2_bagfile_information") if isinstance(meta, dict) else None
         custom = (info.get("custom_data") if isinstance(info, dict) else None) or {}
-        if not isinstance(custom, dict):
-            raise RecordError(f"{path}: metadata.yaml: custom_data is not a mapping")
+        if not isinstance(custom, dict) or not all(
+            isinstance(v, str | int | float | bool) for v in custom.values()
+        ):
+            # rosbag2 writes strings; anything else (a nest of YAML aliases, too) is refused
+            raise RecordError(f"{path}: metadata.yaml: custom_data is not a mapping of strings")
         topics = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
         return BagInfo(
             Path(path),
@@ -701,9 +705,15 @@ def read_messages(
         conns = [c for c in reader.connections if c.topic in classes]
         if not conns:
             return
-        topic = ""
+        messages = reader.messages(connections=conns)
+        topic = ""  # the message being decoded, none while the next one is read
         try:
-            for conn, stamp, data in reader.messages(connections=conns):
+            while True:
+                topic = ""
+                try:
+                    conn, stamp, data = next(messages)
+                except StopIteration:
+                    return
                 topic = conn.topic
                 msg = deserialize_message(data, classes[topic])
                 yield topic, stamp, msg

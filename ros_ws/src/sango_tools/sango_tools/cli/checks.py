@@ -24,12 +24,15 @@ def _same(a: str, b: str) -> bool:
         return Path(a).resolve() == Path(b).resolve()
 
 
-def output_file(path: str | None, flag: str, args: Any = None) -> None:
+def output_file(
+    path: str | None, flag: str, args: Any = None, written: tuple[str, ...] = ()
+) -> None:
     """``path`` (if given) can be written as a file: not a directory, in a directory that
     exists, and opening it for writing works (tried: permission bits do not say it for root
     or for special file systems). An existing file is left as it is; a new one is removed
     again. With the command's ``args``, it is also none of the files the command reads
-    (``--policy``, ``--config``, ...) and none of its other outputs."""
+    (``--policy``, ``--config``, ...) and none of its other outputs (``written`` names flags
+    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``)."""
     if not path:
         return
     p = Path(path)
@@ -40,7 +43,7 @@ def output_file(path: str | None, flag: str, args: Any = None) -> None:
             if not isinstance(other, str) or not other or other_flag == flag:
                 continue
             if _same(path, other):
-                what = "reads" if name in _INPUTS else "also writes"
+                what = "reads" if name in _INPUTS and name not in written else "also writes"
                 raise UsageError(f"{flag} {path}: is the file the command {what} ({other_flag})")
     if p.is_dir():
         raise UsageError(f"{flag} {path}: is a directory, give a file name")

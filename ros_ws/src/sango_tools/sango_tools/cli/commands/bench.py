@@ -65,11 +65,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     r.set_defaults(run=run_ros)
 
 
-def _check_json(path: str | None) -> None:
-    """Before a benchmark runs: its --json can be written (the result is not lost after it)."""
+def _check_json(args: argparse.Namespace) -> None:
+    """Before a benchmark runs: its --json can be written (the result is not lost after it),
+    and it is not a file the benchmark reads (--policy, --config)."""
     from sango_tools.cli.checks import output_file
 
-    output_file(path, "--json")
+    output_file(args.json, "--json", args)
 
 
 def _emit(result: dict[str, Any], path: str | None) -> int:
@@ -89,7 +90,7 @@ def _at_least_one(**values: int) -> None:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    _check_json(args.json)
+    _check_json(args)
     from sango_tools.benchmarks import bench_sim, bench_sim_scaling
 
     _at_least_one(steps=args.steps)
@@ -100,14 +101,14 @@ def run_sim(args: argparse.Namespace) -> int:
 
 
 def run_grouping(args: argparse.Namespace) -> int:
-    _check_json(args.json)
+    _check_json(args)
     from sango_tools.bench_grouping import bench_grouping
 
     return _emit(bench_grouping(), args.json)
 
 
 def run_train(args: argparse.Namespace) -> int:
-    _check_json(args.json)
+    _check_json(args)
     from sango_policy.training import TrainConfig
     from sango_tools.benchmarks import bench_train
     from sango_tools.cli.errors import UsageError
@@ -138,7 +139,7 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def run_ros(args: argparse.Namespace) -> int:
-    _check_json(args.json)
+    _check_json(args)
     from sango_tools.ros_bench import run_ros_bench
 
     _at_least_one(cycles=args.cycles)

@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
     checks.positive(args.rate_hz, "--rate-hz")  # NaN is refused too
     checks.positive(args.timeout_s, "--timeout-s")
     for flag, out in (("--gif", args.gif), ("--json", args.json)):
-        checks.output_file(out, flag, args)
+        checks.output_file(out, flag, args, written=("bag",))  # its --bag is an output
     if args.gif and not args.gif.lower().endswith((".gif", ".mp4")):
         raise UsageError(f"--gif {args.gif}: must end in .gif or .mp4")
     if args.bag:

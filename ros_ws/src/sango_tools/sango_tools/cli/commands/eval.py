@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 from sango_policy.agents.registry import PLANNED
@@ -45,20 +48,37 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"\repisode {k}/{args.episodes}: {outcome:<8}")
         sys.stderr.flush()
 
-    # The trajectories go to a file beside the target that replaces it once the run is done:
-    # a run that fails or is stopped leaves an existing file as it was, and no partial one.
-    partial = Path(args.trajectories + ".partial") if args.trajectories else None
-    traj = partial.open("w") if partial else None
+    # The trajectories go to a new file beside the one they are for, which replaces it once
+    # the run is done: a run that fails or is stopped leaves an existing file as it was, and
+    # no partial one. A symlink is followed (its target is replaced, with its permissions
+    # kept), and what is not a regular file (a FIFO, /dev/stdout) is written directly.
+    target = Path(args.trajectories).resolve() if args.trajectories else None
+    direct = target is not None and target.exists() and not target.is_file()
+    partial: Path | None = None
+    traj = None
+    if target is not None:
+        if direct:
+            traj = target.open("w")
+        else:
+            fd, name = tempfile.mkstemp(
+                prefix=f".{target.name}.", suffix=".partial", dir=target.parent
+            )
+            partial = Path(name)
+            traj = os.fdopen(fd, "w")
     try:
         result = evaluate(
             label, cfg, args.episodes, args.seed, args.policy, not args.no_grouping, traj, progress
         )
-        if traj and partial:
+        if traj is not None:
             traj.close()
-            partial.replace(args.trajectories)
+        if partial is not None and target is not None:
+            if target.exists():
+                shutil.copymode(target, partial)
+            partial.replace(target)
     finally:
-        if traj and partial:
+        if traj is not None:
             traj.close()
+        if partial is not None:
             partial.unlink(missing_ok=True)
     sys.stderr.write("\n")
     print(

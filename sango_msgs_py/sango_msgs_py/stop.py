@@ -29,7 +29,8 @@ from types import FrameType
 
 
 class StopSignals:
-    """Records SIGINT and SIGTERM instead of raising; see the module docstring."""
+    """Records SIGINT and SIGTERM; raises KeyboardInterrupt only for a second one or within
+    :meth:`interruptible` (see the module docstring)."""
 
     def __init__(self) -> None:
         self.received: list[int] = []

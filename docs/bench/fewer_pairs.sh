@@ -29,7 +29,7 @@ keys = ["success_pct", "collision_pct", "dynamic_collision_pct", "group_intrusio
 print("default 30k-step recipe (sango train --seed S --scenario env-1,env-2,env-3 --steps 30000"
       " --config 'bc_demo_steps: D')")
 print("each model: sango eval --scenario E --episodes 100 --seed 70000; means over env-1..3")
-print(f"{'D':>6} {'S':>2} {'before PPO s':>12} {'wall s':>7} {'share':>6} {'bc acc':>6} "
+print(f"{'D':>6} {'S':>2} {'before PPO s':>12} {'wall s':>7} {'share':>6} {'demos s':>7} {'bc acc':>6} "
       + " ".join(f"{k[:12]:>12}" for k in keys))
 for D in (30000, 10000):
     for S in (0, 1, 2):
@@ -39,6 +39,7 @@ for D in (30000, 10000):
         m = [json.load(open(f"{d}/eval-{S}-{D}-{E}.json"))["metrics"] for E in ("env-1", "env-2", "env-3")]
         vals = [st.mean(x[k] for x in m) for k in keys]
         print(f"{D:>6} {S:>2} {run['seconds_before_ppo']:>12.1f} {wall:>7.1f} "
-              f"{run['seconds_before_ppo'] / wall:>6.1%} {bc['accuracy']:>6.3f} "
+              f"{run['seconds_before_ppo'] / wall:>6.1%} {bc['seconds']['demonstrations']:>7.1f} "
+              f"{bc['accuracy']:>6.3f} "
               + " ".join(f"{v:>12.2f}" for v in vals))
 PY

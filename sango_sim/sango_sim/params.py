@@ -102,9 +102,7 @@ def _coerce(name: str, tp: Any, value: Any) -> Any:
     if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{name} must be a mapping, got {shown(value)}")
-        return from_dict(tp, value, prefix=name + ".")
+        return from_dict(tp, value, prefix=name + ".")  # which refuses what is not a mapping
     if origin in (types.UnionType, typing.Union):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
         if value is None:

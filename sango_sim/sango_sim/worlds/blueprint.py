@@ -43,13 +43,12 @@ a 500 m square at 0.1 m cells. A few kilobytes of PNG can declare gigapixels; th
 flow fields and its LiDAR tables take tens of bytes a cell."""
 
 
-def _too_big(source: str, w: int, h: int, what: str) -> BlueprintError | None:
-    if w * h <= MAX_BLUEPRINT_PIXELS:
-        return None
-    return BlueprintError(
-        f"{source}: {what} {w} x {h} is over the {MAX_BLUEPRINT_PIXELS:,} pixels a blueprint "
-        "may have"
-    )
+def _check_size(source: str, w: int, h: int, what: str) -> None:
+    if w * h > MAX_BLUEPRINT_PIXELS:
+        raise BlueprintError(
+            f"{source}: {what} {w} x {h} is over the {MAX_BLUEPRINT_PIXELS:,} pixels a "
+            "blueprint may have"
+        )
 
 
 def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
@@ -68,9 +67,7 @@ def load_blueprint(path: str | Path) -> NDArray[np.uint8]:
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
             img = Image.open(p)
         with img:
-            err = _too_big(str(p), *img.size, "the image")
-            if err is not None:
-                raise err
+            _check_size(str(p), *img.size, "the image")
             img.load()
             if img.mode in ("I;16", "I;16L", "I;16B", "I;16N"):
                 wide = np.asarray(img).astype(np.uint32)
@@ -109,9 +106,7 @@ def _rescale(grey: NDArray[np.uint8], scale: float, source: str) -> NDArray[np.u
 
     h, w = grey.shape
     nw, nh = max(1, round(w * scale)), max(1, round(h * scale))
-    err = _too_big(source, nw, nh, f"rescaled by world.grid_scale {scale}, the grid")
-    if err is not None:
-        raise err
+    _check_size(source, nw, nh, f"rescaled by world.grid_scale {scale}, the grid")
     img = Image.fromarray(grey).resize((nw, nh), Image.Resampling.BILINEAR)
     return np.asarray(img, dtype=np.uint8)
 

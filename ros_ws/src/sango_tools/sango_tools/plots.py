@@ -38,6 +38,8 @@ def _read(csv_path: Path) -> dict[str, np.ndarray]:
             cols[k] = np.array([float(v) for v in vals])
         except ValueError:
             cols[k] = np.array(vals)
+    if any(cols[c].dtype.kind != "f" for c in COLUMNS if c != "scenario"):
+        raise PolicyError(f"{csv_path}: a drawn column holds values that are not numbers")
     return cols
 
 
@@ -61,11 +63,6 @@ def make_plots(logs: Path, out: Path) -> list[Path]:
     if not runs:
         raise PolicyError(f"{logs}: no episodes.csv found under this directory")
     data = {r.name: _read(r / "episodes.csv") for r in runs}  # every log read before writing
-    for name, cols in data.items():
-        if any(cols[c].dtype.kind != "f" for c in COLUMNS if c != "scenario"):
-            raise PolicyError(
-                f"{name}/episodes.csv: a drawn column holds values that are not numbers"
-            )
     out.mkdir(parents=True, exist_ok=True)
     written = []
     for key, title in (

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import IO, Any
 
 from sango_sim.config import SimConfig
@@ -69,8 +68,6 @@ def evaluate(
     }
 
 
-def write_json(result: dict[str, Any], path: str | Path) -> None:
-    p = Path(path)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=2, sort_keys=False) + "\n")
-    tmp.replace(p)
+def result_json(result: dict[str, Any]) -> str:
+    """An :func:`evaluate` result as its JSON file holds it (docs/results/)."""
+    return json.dumps(result, indent=2, sort_keys=False) + "\n"

@@ -175,6 +175,54 @@ def test_trajectories_through_a_symlink_replace_its_target(tmp_path: Path) -> No
     assert sorted(p.name for p in tmp_path.iterdir()) == ["link.jsonl", "target.jsonl"]
 
 
+def test_json_through_a_symlink_replaces_its_target_and_a_pipe_is_written(tmp_path) -> None:
+    """--json once replaced a symlink by a file of its own, and refused /dev/stdout when it
+    was a pipe (the check resolved it to /proc's "pipe:[...]" name)."""
+    target = tmp_path / "target.json"
+    target.write_text("old\n")
+    target.chmod(0o640)
+    link = tmp_path / "link.json"
+    link.symlink_to(target.name)
+    r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", "greedy",
+              "--json", str(link))  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert link.is_symlink() and json.loads(target.read_text())["episodes"] == 1
+    assert target.stat().st_mode & 0o777 == 0o640
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "target.json"]
+    r = sango(
+        "eval",
+        "--scenario",
+        "cog-simple",
+        "--episodes",
+        "1",
+        "--policy",
+        "greedy",
+        "--json",
+        "/dev/stdout",
+    )  # fmt: skip (capture_output: stdout is a pipe)
+    assert r.returncode == 0, r.stderr
+    assert '"metrics": {' in r.stdout  # the indented file, not the one-line print
+
+
+def test_trajectories_into_a_fifo_reach_its_reader(tmp_path: Path) -> None:
+    """The check opened a FIFO and closed it again, which ended its reader's input; the run
+    then blocked opening it for good."""
+    import os
+
+    fifo = tmp_path / "traj.fifo"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE, text=True)
+    try:
+        r = subprocess.run([*SANGO, "eval", "--scenario", "cog-simple", "--episodes", "1",
+                            "--policy", "greedy", "--trajectories", str(fifo)],
+                           capture_output=True, text=True, timeout=60)  # fmt: skip
+        got, _ = reader.communicate(timeout=10)
+    finally:
+        reader.kill()
+    assert r.returncode == 0, r.stderr
+    assert got.count("\n") > 1 and json.loads(got.splitlines()[0])
+
+
 @pytest.mark.parametrize(
     ("out_flag", "in_flag"),
     [("--json", "--config"), ("--trajectories", "--policy"), ("--json", "--trajectories")],

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from sango_tools.cli.errors import UsageError
+from sango_tools.cli.outputs import is_special
 
 _INPUTS = ("policy", "config", "blueprint", "bag")
 """The command-line flags that name files a command reads."""
@@ -32,7 +33,9 @@ def output_file(
     or for special file systems). An existing file is left as it is; a new one is removed
     again. With the command's ``args``, it is also none of the files the command reads
     (``--policy``, ``--config``, ...) and none of its other outputs (``written`` names flags
-    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``)."""
+    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``). What exists and is
+    not a regular file (a FIFO, ``/dev/stdout``) is only checked for write permission: opening
+    a FIFO here would end its reader's input."""
     if not path:
         return
     p = Path(path)
@@ -47,6 +50,10 @@ def output_file(
                 raise UsageError(f"{flag} {path}: is the file the command {what} ({other_flag})")
     if p.is_dir():
         raise UsageError(f"{flag} {path}: is a directory, give a file name")
+    if is_special(p):  # a FIFO, a terminal, /dev/stdout: written directly, opened only then
+        if not os.access(p, os.W_OK):
+            raise UsageError(f"{flag} {path}: cannot be written (permission denied)")
+        return
     parent = p.resolve().parent
     if not parent.is_dir():
         raise UsageError(f"{flag} {path}: directory {parent} does not exist")

@@ -77,7 +77,9 @@ def _emit(result: dict[str, Any], path: str | None) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if path:
-        Path(path).write_text(text + "\n")
+        from sango_tools.cli.outputs import write_text
+
+        write_text(path, text + "\n")
     return 0
 
 

@@ -249,7 +249,9 @@ def run(args: argparse.Namespace) -> int:
         f"{done['timeout']} timeout; nodes stopped" + (f" (exit codes {bad})" if bad else "")
     )
     if args.json:
-        Path(args.json).write_text(json.dumps(records, indent=2) + "\n")
+        from sango_tools.cli.outputs import write_text
+
+        write_text(args.json, json.dumps(records, indent=2) + "\n")
         print(f"{args.json}: {len(records)} episode records")
     if bag_summary is not None:
         print(bag_line(bag_summary))

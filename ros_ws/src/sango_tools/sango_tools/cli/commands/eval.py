@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
-import os
-import shutil
 import sys
-import tempfile
-from pathlib import Path
 
 from sango_policy.agents.registry import PLANNED
 from sango_tools.cli.commands.world_args import add_world_args, world_config
@@ -33,8 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def run(args: argparse.Namespace) -> int:
-    from sango_policy.evaluation import evaluate, write_json
-    from sango_tools.cli import checks
+    from sango_policy.evaluation import evaluate, result_json
+    from sango_tools.cli import checks, outputs
     from sango_tools.cli.errors import UsageError
 
     if args.episodes < 1:
@@ -48,38 +45,17 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"\repisode {k}/{args.episodes}: {outcome:<8}")
         sys.stderr.flush()
 
-    # The trajectories go to a new file beside the one they are for, which replaces it once
-    # the run is done: a run that fails or is stopped leaves an existing file as it was, and
-    # no partial one. A symlink is followed (its target is replaced, with its permissions
-    # kept), and what is not a regular file (a FIFO, /dev/stdout) is written directly.
-    target = Path(args.trajectories).resolve() if args.trajectories else None
-    direct = target is not None and target.exists() and not target.is_file()
-    partial: Path | None = None
-    traj = None
-    if target is not None:
-        if direct:
-            traj = target.open("w")
-        else:
-            fd, name = tempfile.mkstemp(
-                prefix=f".{target.name}.", suffix=".partial", dir=target.parent
-            )
-            partial = Path(name)
-            traj = os.fdopen(fd, "w")
-    try:
+    # A run that fails or is stopped leaves an existing trajectories file as it was
+    # (outputs.replacing).
+    with contextlib.ExitStack() as stack:
+        traj = (
+            stack.enter_context(outputs.replacing(args.trajectories))
+            if args.trajectories
+            else None
+        )
         result = evaluate(
             label, cfg, args.episodes, args.seed, args.policy, not args.no_grouping, traj, progress
         )
-        if traj is not None:
-            traj.close()
-        if partial is not None and target is not None:
-            if target.exists():
-                shutil.copymode(target, partial)
-            partial.replace(target)
-    finally:
-        if traj is not None:
-            traj.close()
-        if partial is not None:
-            partial.unlink(missing_ok=True)
     sys.stderr.write("\n")
     print(
         f"{result['scenario']}  policy={result['policy']}  grouping={result['grouping']}  "
@@ -88,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     for k, v in result["metrics"].items():
         print(f"  {k:<30} {v:10.3f}")
     if args.json:
-        write_json(result, args.json)
+        outputs.write_text(args.json, result_json(result))
     else:
         print(json.dumps(result))
     return 0

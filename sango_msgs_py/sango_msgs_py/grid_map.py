@@ -19,6 +19,7 @@ from std_msgs.msg import Header
 
 from . import names
 from .errors import MessageError
+from .limits import MAX_MAP_CELLS
 from .scan import f32_decimal
 from .stamps import check_frame, from_stamp, to_stamp
 
@@ -67,6 +68,8 @@ def map_from_msg(msg: OccupancyGrid) -> MapData:
     w, h = int(info.width), int(info.height)
     if w == 0 or h == 0:
         raise MessageError("map: width and height must be > 0")
+    if w * h > MAX_MAP_CELLS:
+        raise MessageError(f"map: {w} x {h} cells, more than {MAX_MAP_CELLS:,}")
     if len(msg.data) != w * h:
         raise MessageError(f"map: {len(msg.data)} cells, width*height is {w * h}")
     res = f32_decimal(info.resolution)

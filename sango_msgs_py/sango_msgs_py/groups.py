@@ -34,6 +34,7 @@ from sango_grouping.groups import Group
 from . import names
 from .cloud import cloud_dtype, from_cloud, to_cloud
 from .errors import MessageError
+from .limits import MAX_CLOUD_PEOPLE, MAX_COORD_M, MAX_PERSON_ID, MAX_RADIUS_M, check_xy
 from .stamps import check_frame, from_stamp, to_stamp
 
 MEMBER, HULL = 0, 1
@@ -107,6 +108,8 @@ def groups_from_msg(msg: PointCloud2) -> GroupsData:
     stamp = from_stamp(msg.header.stamp)
     if len(rows) == 0:
         return GroupsData([], [], stamp)
+    if len(rows) > 2 * MAX_CLOUD_PEOPLE:  # every person a member, with a hull vertex each
+        raise MessageError(f"groups: {len(rows)} rows, more than {2 * MAX_CLOUD_PEOPLE:,}")
     gid = rows["group_id"]
     starts = np.flatnonzero(np.diff(gid, prepend=gid[0] - 1))
     if len(np.unique(gid[starts])) != len(starts):
@@ -126,19 +129,24 @@ def groups_from_msg(msg: PointCloud2) -> GroupsData:
             if not np.array_equal(block[f], np.full(len(block), first[f]), equal_nan=True):
                 raise MessageError(f"groups: {f} differs within group {int(first['group_id'])}")
         centroid = (float(first["centroid_x"]), float(first["centroid_y"]))
-        if not (np.isfinite(centroid).all() and np.isfinite(first["radius"])):
-            raise MessageError("groups: non-finite centroid or radius")
+        check_xy("groups: a centroid", *centroid)
+        if not 0 <= float(first["radius"]) <= MAX_RADIUS_M:  # False for NaN too
+            raise MessageError(f"groups: a radius is not in [0, {MAX_RADIUS_M:g}] m")
         mem, hull = block[:nm], block[nm:]
         if not np.array_equal(hull["index"], np.arange(len(hull))):
             raise MessageError("groups: hull vertices must be numbered 0..k-1 in order")
         hull_xy = np.stack([hull["x"], hull["y"]], axis=1) if len(hull) else np.empty((0, 2))
-        if not np.isfinite(hull_xy).all():
-            raise MessageError("groups: non-finite hull vertex")
+        if not (np.abs(hull_xy) <= MAX_COORD_M).all():  # False for NaN too
+            raise MessageError(
+                f"groups: a hull vertex is not finite or over {MAX_COORD_M:g} m from the origin"
+            )
         members = tuple(int(m) for m in mem["index"])
         if list(members) != sorted(set(members)) or members[0] < 0:
             raise MessageError("groups: member ids must be >= 0, unique and ascending")
+        if members[-1] > MAX_PERSON_ID:
+            raise MessageError(f"groups: member ids must be in 0..{MAX_PERSON_ID}")
         xy = np.stack([mem["x"], mem["y"]], axis=1)
-        known = np.isfinite(xy).all()
+        known = bool((np.abs(xy) <= MAX_COORD_M).all())
         if not (known or np.isnan(xy).all()) or (bool(first["visible"]) and not known):
             raise MessageError(
                 f"groups: member positions of group {int(first['group_id'])} must be finite "

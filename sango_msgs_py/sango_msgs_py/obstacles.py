@@ -22,6 +22,7 @@ from std_msgs.msg import Header
 from . import names
 from .cloud import cloud_dtype, from_cloud, to_cloud
 from .errors import MessageError
+from .limits import MAX_CLOUD_PEOPLE, MAX_COORD_M, MAX_PERSON_ID, MAX_RADIUS_M, MAX_SPEED_MPS
 from .stamps import check_frame, from_stamp, to_stamp
 
 OBSTACLE_FIELDS = [
@@ -75,11 +76,19 @@ def obstacles_from_msg(msg: PointCloud2) -> Obstacles:
     xy = np.stack([rows["x"], rows["y"]], axis=1)
     vel = np.stack([rows["vx"], rows["vy"]], axis=1)
     rad = rows["radius"].astype(np.float64)
+    if len(rows) > MAX_CLOUD_PEOPLE:
+        raise MessageError(f"obstacles: {len(rows)} people, more than {MAX_CLOUD_PEOPLE:,}")
     if not (np.isfinite(xy).all() and np.isfinite(vel).all() and np.isfinite(rad).all()):
         raise MessageError("obstacles: non-finite position, velocity or radius")
-    if (rad < 0).any():
-        raise MessageError("obstacles: negative radius")
+    if not (np.abs(xy) <= MAX_COORD_M).all():
+        raise MessageError(f"obstacles: a position is over {MAX_COORD_M:g} m from the origin")
+    if not (np.abs(vel) <= MAX_SPEED_MPS).all():
+        raise MessageError(f"obstacles: a velocity is over {MAX_SPEED_MPS:g} m/s")
+    if (rad < 0).any() or (rad > MAX_RADIUS_M).any():
+        raise MessageError(f"obstacles: a radius is negative or over {MAX_RADIUS_M:g} m")
     ids = rows["id"].astype(np.int64)
+    if len(ids) and (ids.min() < 0 or ids.max() > MAX_PERSON_ID):
+        raise MessageError(f"obstacles: ids must be in 0..{MAX_PERSON_ID}")
     if len(np.unique(ids)) != len(ids):
         raise MessageError("obstacles: duplicate ids")
     return Obstacles(ids=ids, xy=xy, vel=vel, radius_m=rad, stamp_ns=from_stamp(msg.header.stamp))

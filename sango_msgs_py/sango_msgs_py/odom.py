@@ -26,6 +26,7 @@ from std_msgs.msg import Header
 
 from . import names
 from .errors import MessageError
+from .limits import MAX_SPEED_MPS, check_xy
 from .stamps import check_frame, from_stamp, to_stamp
 
 
@@ -43,10 +44,8 @@ class GoalData:
 
 
 def _xy(what: str, x: float, y: float) -> NDArray[np.float64]:
-    p = np.array([x, y], dtype=np.float64)
-    if not np.isfinite(p).all():
-        raise MessageError(f"{what}: position is not finite ({x}, {y})")
-    return p
+    check_xy(what, x, y)
+    return np.array([x, y], dtype=np.float64)
 
 
 def _pose(xy: NDArray[np.float64]) -> Pose:
@@ -76,8 +75,10 @@ def odom_from_msg(msg: Odometry) -> OdomData:
     p = msg.pose.pose.position
     v = msg.twist.twist.linear
     vel = np.array([v.x, v.y], dtype=np.float64)
-    if not np.isfinite(vel).all():
-        raise MessageError("odom: velocity is not finite")
+    if not (np.abs(vel) <= MAX_SPEED_MPS).all():  # False for NaN too
+        raise MessageError(
+            f"odom: velocity ({v.x}, {v.y}) must be finite and within {MAX_SPEED_MPS:g} m/s"
+        )
     return OdomData(_xy("odom", p.x, p.y), vel, from_stamp(msg.header.stamp))
 
 

@@ -138,10 +138,15 @@ class ParameterTable:
         specs: list[ParamSpec],
         build: Callable[[dict[str, Any]], Any],
         on_change: Callable[[Any, set[str]], None] | None = None,
+        check: Callable[[Any], None] | None = None,
     ) -> None:
+        """``check``: run on the config a runtime change would give, after ``build``; a
+        ValueError it raises refuses the change with its message (what a config can only
+        show by being used, such as a world in which no start and goal can be placed)."""
         self.specs = {s.name: s for s in specs}
         self.build = build
         self.on_change = on_change
+        self.check = check
         self.values: dict[str, Any] = {}
         self.config: Any = None
         self._declaring = False
@@ -180,7 +185,9 @@ class ParameterTable:
         if self._declaring:
             return SetParametersResult(successful=True)
         try:
-            self.build(candidate)
+            config = self.build(candidate)
+            if self.check is not None:
+                self.check(config)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)

@@ -92,6 +92,23 @@ def interrupted(exc: BaseException) -> bool:
     return False
 
 
+def _warn_unknown_overrides(node: Any) -> None:
+    """Log the parameter overrides (``-p``, ``--params-file``) that name no parameter of the
+    node: rclpy ignores them, so a misspelt name would otherwise pass unnoticed. A warning,
+    not a refusal: a params file shared by several nodes (``/**``) may set what only some of
+    them have. rclpy keeps the overrides in a private attribute; without it nothing is
+    checked."""
+    overrides = getattr(node, "_parameter_overrides", None)
+    if not isinstance(overrides, dict):
+        return
+    unknown = sorted(n for n in overrides if isinstance(n, str) and not node.has_parameter(n))
+    if unknown:
+        node.get_logger().warning(
+            "ignored parameter overrides that name no parameter of this node: "
+            + ", ".join(unknown)
+        )
+
+
 def run_node(
     factory: Callable[[], Any],
     name: str,
@@ -110,7 +127,12 @@ def run_node(
 
     if stop is None:
         stop = StopSignals().install()
-    rclpy.init(args=list(args) if args is not None else None)
+    try:
+        rclpy.init(args=list(args) if args is not None else None)
+    except Exception as exc:  # rcl's parse of --ros-args: a bad -p, a missing or bad YAML
+        text = str(exc).strip().splitlines()
+        sys.stderr.write(f"[{name}] error: cannot start: {text[0] if text else exc!r}\n")
+        return 2
     node = None
     code = 0
     try:
@@ -118,6 +140,7 @@ def run_node(
             return 0
         with stop.interruptible():  # a stop ends the build at once (KeyboardInterrupt)
             node = factory()
+        _warn_unknown_overrides(node)
         executor = make_executor(node.executor_kind)
         if node.executor_kind == "events":
             # EventsExecutor.spin() and spin_once() without a timeout run in C++ and never

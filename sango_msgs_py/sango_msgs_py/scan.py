@@ -18,6 +18,7 @@ from std_msgs.msg import Header
 
 from . import names
 from .errors import MessageError
+from .limits import MAX_SCAN_BEAMS, MAX_SCAN_RANGE_M
 from .stamps import check_frame, from_stamp, to_stamp
 
 FULL_TURN_TOLERANCE = 1e-4
@@ -84,10 +85,14 @@ def scan_from_msg(msg: LaserScan, frame_id: str | None = names.BASE_FRAME) -> Sc
     n = r.size
     if n == 0:
         raise MessageError("scan: ranges is empty")
+    if n > MAX_SCAN_BEAMS:
+        raise MessageError(f"scan: {n} beams, more than {MAX_SCAN_BEAMS}")
     rmax = f32_decimal(msg.range_max)
     rmin = f32_decimal(msg.range_min)
-    if not (math.isfinite(rmax) and rmax > 0):
-        raise MessageError(f"scan: range_max must be finite and > 0, got {msg.range_max}")
+    if not 0 < rmax <= MAX_SCAN_RANGE_M:  # False for NaN too
+        raise MessageError(
+            f"scan: range_max must be > 0 and <= {MAX_SCAN_RANGE_M:g} m, got {msg.range_max}"
+        )
     if not (math.isfinite(rmin) and 0 <= rmin <= rmax):
         raise MessageError(f"scan: range_min must be in [0, range_max], got {msg.range_min}")
     inc = float(msg.angle_increment)

@@ -18,8 +18,12 @@ def to_stamp(ns: int) -> Time:
 
 
 def from_stamp(stamp: Time) -> int:
-    """Integer nanoseconds of a builtin_interfaces/Time."""
-    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    """Integer nanoseconds of a builtin_interfaces/Time; MessageError before the epoch (a
+    negative ``sec``), which no node could stamp its answer with."""
+    ns = int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+    if ns < 0:
+        raise MessageError(f"stamp must be >= 0 ns, got sec={stamp.sec}, nanosec={stamp.nanosec}")
+    return ns
 
 
 def seconds(ns: int) -> float:

@@ -7,6 +7,14 @@ from dataclasses import dataclass, field
 from .errors import ConfigError
 from .params import param, validate_fields
 
+MAX_PEOPLE = 5000
+"""The most people a world may hold (``people.n_dynamic``)."""
+MAX_BEAMS = 4096
+"""The most beams the LiDAR may have (``lidar.n_beams``)."""
+MAX_WORLD_CELLS = 25_000_000
+"""The most cells a world's grid may have: a blueprint's pixels (after ``grid_scale``), a COG
+hall's width x height in cells."""
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -55,6 +63,16 @@ class WorldConfig:
         validate_fields(self, "world.")
         if self.kind == "mosang" and not self.blueprint:
             raise ConfigError("world.blueprint must be set for a mosang world")
+        if self.kind == "cog":
+            cells = (self.width_m / self.resolution_m + 2) * (
+                self.height_m / self.resolution_m + 2
+            )
+            if not cells <= MAX_WORLD_CELLS:  # also catches an overflow to inf
+                raise ConfigError(
+                    f"world.width_m x world.height_m: {self.width_m:g} x {self.height_m:g} m at "
+                    f"{self.resolution_m:g} m cells is over the {MAX_WORLD_CELLS:,} cells a world "
+                    "may have"
+                )
 
 
 @dataclass(frozen=True)
@@ -78,7 +96,7 @@ class AgentConfig:
 class PeopleConfig:
     """Dynamic obstacles: how many, how they move, how they group."""
 
-    n_dynamic: int = param(10, "number of people", low=0, high=5000)
+    n_dynamic: int = param(10, "number of people", low=0, high=MAX_PEOPLE)
     radius_m: float = param(0.3, "person radius", low=0.0, low_open=True, high=2.0)
     speed_min_mps: float = param(0.5, "slowest preferred walking speed", low=0.0, low_open=True)
     speed_max_mps: float = param(1.4, "fastest preferred walking speed", low=0.0, low_open=True)
@@ -144,7 +162,7 @@ so the range sets the memory it takes (and real 2D LiDARs reach tens of metres).
 class LidarConfig:
     """The pseudo-LiDAR and the local view."""
 
-    n_beams: int = param(360, "beams over 2*pi", low=1, high=4096)
+    n_beams: int = param(360, "beams over 2*pi", low=1, high=MAX_BEAMS)
     range_m: float = param(8.0, "maximum range", low=0.0, low_open=True, high=MAX_RANGE_M)
     view_range_m: float = param(
         7.0,

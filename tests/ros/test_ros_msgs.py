@@ -17,7 +17,7 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import String, UInt8
 
 from sango_grouping import GroupingConfig, GroupTracker
-from sango_msgs_py import MessageError, names, qos
+from sango_msgs_py import MessageError, limits, names, qos
 from sango_msgs_py.commands import (
     move_from_msg,
     move_stamp_from_msg,
@@ -40,6 +40,7 @@ pytestmark = pytest.mark.ros
 
 stamps = st.integers(min_value=0, max_value=2**40)
 coords = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False)
+speeds = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)  # limits.MAX_SPEED_MPS
 xy_arrays = st.integers(0, 40).flatmap(lambda n: hnp.arrays(np.float64, (n, 2), elements=coords))
 
 
@@ -68,7 +69,7 @@ def test_scan_round_trip(ranges: np.ndarray, range_max: float, ns: int) -> None:
     assert back.angle_min == 0.0 and back.stamp_ns == ns
 
 
-@given(coords, coords, coords, coords, stamps)
+@given(coords, coords, speeds, speeds, stamps)
 def test_odom_and_goal_round_trip(x: float, y: float, vx: float, vy: float, ns: int) -> None:
     odom = odom_from_msg(odom_to_msg(np.array([x, y]), np.array([vx, vy]), ns))
     assert odom.xy.tolist() == [x, y] and odom.vel_xy.tolist() == [vx, vy]
@@ -257,6 +258,54 @@ def test_other_bad_messages_are_rejected() -> None:
         len(obstacles_from_msg(obstacles_to_msg(np.zeros((0, 2)), np.zeros((0, 2)), 0.3, 0)).ids)
         == 0
     )
+
+
+def test_values_past_the_limits_are_rejected() -> None:
+    """Finite values that once crashed a node (a negative stamp in its echo, a huge position
+    in a cell index, a huge range or person id in an allocation) are refused when decoded."""
+    odom = odom_to_msg(np.array([1.0, 2.0]), np.zeros(2), 0)
+    odom.header.stamp.sec = -1
+    with pytest.raises(MessageError, match="stamp must be >= 0"):
+        odom_from_msg(odom)
+    odom = odom_to_msg(np.array([1.0, 2.0]), np.zeros(2), 0)
+    odom.pose.pose.position.x = 1.7e308
+    with pytest.raises(MessageError, match="position"):
+        odom_from_msg(odom)
+    odom = odom_to_msg(np.array([1.0, 2.0]), np.array([1e9, 0.0]), 0)
+    with pytest.raises(MessageError, match="velocity"):
+        odom_from_msg(odom)
+    goal = goal_to_msg(np.array([-2e6, 0.0]), 0)
+    with pytest.raises(MessageError, match="position"):
+        goal_from_msg(goal)
+    for range_max, n, needle in (
+        (1e9, 360, "range_max"),
+        (8.0, limits.MAX_SCAN_BEAMS + 4, "beams"),
+    ):
+        with pytest.raises(MessageError, match=needle):
+            scan_from_msg(scan_to_msg(np.full(n, 3.0), range_max, 0))
+    assert scan_from_msg(scan_to_msg(np.full(limits.MAX_SCAN_BEAMS, 3.0), 100.0, 0))
+    far = obstacles_to_msg(np.array([[2e6, 1.0]]), np.zeros((1, 2)), 0.3, 0)
+    with pytest.raises(MessageError, match="position"):
+        obstacles_from_msg(far)
+    wide = obstacles_to_msg(np.ones((1, 2)), np.zeros((1, 2)), 5e3, 0)
+    with pytest.raises(MessageError, match="radius"):
+        obstacles_from_msg(wide)
+    big_id = obstacles_to_msg(np.ones((1, 2)), np.zeros((1, 2)), 0.3, 0, ids=np.array([2**31]))
+    with pytest.raises(MessageError, match="ids must be in"):
+        obstacles_from_msg(big_id)
+    n = limits.MAX_CLOUD_PEOPLE + 1
+    crowd = obstacles_to_msg(np.ones((n, 2)), np.zeros((n, 2)), 0.3, 0)
+    with pytest.raises(MessageError, match="people, more than"):
+        obstacles_from_msg(crowd)
+    tracker = GroupTracker(GroupingConfig(min_samples=2))
+    (group,) = tracker.update(np.array([[1.0, 1.0], [1.5, 1.2]]), None, np.zeros(2), 0.0)
+    huge = replace(group, members=(1, 2**31 - 1))
+    with pytest.raises(MessageError, match="member ids must be in"):
+        groups_from_msg(groups_to_msg([huge], 0, lambda g: np.ones((2, 2))))
+    grid = map_to_msg(np.zeros((3, 4)), 0.1, 0)
+    grid.info.width, grid.info.height = 10_000, 10_000
+    with pytest.raises(MessageError, match="cells, more than"):
+        map_from_msg(grid)
 
 
 def test_qos_table() -> None:

@@ -10,6 +10,7 @@ import re
 import signal
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -19,9 +20,10 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from std_msgs.msg import Header, String, UInt8
 from std_srvs.srv import SetBool, Trigger
 
+from sango_grouping import GroupingConfig, GroupTracker
 from sango_msgs_py import MessageError, names
 from sango_msgs_py.grid_map import map_to_msg
-from sango_msgs_py.groups import groups_from_msg
+from sango_msgs_py.groups import groups_from_msg, groups_to_msg
 from sango_msgs_py.obstacles import obstacles_to_msg
 from sango_msgs_py.odom import odom_from_msg, odom_to_msg
 from sango_msgs_py.qos import profile_for
@@ -235,12 +237,28 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
     empty_cloud = PointCloud2()
     empty_cloud.header.frame_id = names.MAP_FRAME
     nan_people = obstacles_to_msg(np.array([[math.nan, 0.0]]), np.zeros((1, 2)), 0.3, 10**12)
+    # Finite values that once crashed a node: a negative stamp (echoed back), a position of
+    # 1.7e308 (a cell index), a range of 1e9 m (the LiDAR tables), a member id of 2**31 - 1
+    # (a dense array).
+    before_epoch = odom_to_msg(np.array([1.0, 1.0]), np.zeros(2), 10**12)
+    before_epoch.header.stamp.sec = -1
+    people_before_epoch = obstacles_to_msg(np.ones((1, 2)), np.zeros((1, 2)), 0.3, 10**12)
+    people_before_epoch.header.stamp.sec = -1
+    far_odom = odom_to_msg(np.array([1.7e308, 1.0]), np.zeros(2), 10**12)
+    long_scan = scan_to_msg(np.full(360, 2.0), 1e9, 10**12)
+    tracker = GroupTracker(GroupingConfig(min_samples=2))
+    (group,) = tracker.update(np.array([[1.0, 1.0], [1.5, 1.2]]), None, np.zeros(2), 0.0)
+    huge_ids = groups_to_msg([replace(group, members=(1, 2**31 - 1))], 10**12,
+                             lambda g: np.ones((2, 2)))  # fmt: skip
     for _ in range(3):
         for pub, msg in ((pub_scan, nan_scan), (pub_scan, empty_scan), (pub_scan, wrong_frame),
                          (pub_odom, bad_odom), (pub_odom, wrong_odom), (pub_obst, empty_cloud),
                          (pub_obst, nan_people), (pub_groups, empty_cloud),
                          (pub_move, UInt8(data=42)),
-                         (pub_map, map_to_msg(np.zeros((2, 2)), 0.1, 0))):  # fmt: skip
+                         (pub_map, map_to_msg(np.zeros((2, 2)), 0.1, 0)),
+                         (pub_odom, before_epoch), (pub_obst, people_before_epoch),
+                         (pub_odom, far_odom), (pub_scan, long_scan),
+                         (pub_groups, huge_ids)):  # fmt: skip
             pub.publish(msg)
         tap.spin(0.2)
     n = len(tap.echoes)
@@ -252,7 +270,7 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
         assert f"ignored {kind}: " in logs["policy_node"], kind
     assert "1 of 360 ranges are NaN" in logs["policy_node"]
     assert "ignored: obstacles: missing fields" in logs["grouping_node"]
-    assert "ignored: odom: position is not finite" in logs["grouping_node"]
+    assert "ignored: odom: position (nan, 1.0) is not finite" in logs["grouping_node"]
     assert "0..8, got 42" in logs["sim_node"]
     assert all("Traceback" not in text for text in logs.values())
 
@@ -270,6 +288,24 @@ def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
     assert records[0]["outcome"] == "reset" and records[0]["seed"] == 7
     assert records[0]["steps"] >= 5 and records[0]["metrics"]["success_pct"] == 0.0
     assert not tap.moved_since(0)
+
+
+def test_reset_after_an_ended_episode_reports_it_once(graph: RosGraph) -> None:
+    """With auto_reset off, ~/reset after a timeout once published the ended episode a second
+    time (as "reset"), which episode counts and averages took as two."""
+    records: list[dict[str, Any]] = []
+    with graph.subscription(String, names.EPISODE, lambda m: records.append(json.loads(m.data))):
+        # Paused at the start, so the episode cannot end before the subscription matches.
+        graph.start_node(sim_node(rate_hz=20.0, seed=3, auto_reset=False, tau=5, autostart=False))
+        graph.wait_connected(STARTUP_S)
+        tap = Tap(graph)
+        tap.wait(lambda: graph.observer.count_publishers(names.EPISODE) > 0, 30, "the topic")
+        assert graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False)).success
+        tap.wait(lambda: records, 30, "the timeout record")
+        reply = graph.call(Trigger, "/sim_node/reset", Trigger.Request())
+        assert reply.success
+        tap.spin(1.0)
+    assert [r["outcome"] for r in records] == ["timeout"], records
 
 
 def test_log_text_reads_a_restarted_nodes_runs_in_order(tmp_path: Any) -> None:

@@ -17,7 +17,7 @@ from sango_grouping import GroupingConfig
 from sango_msgs_py.parameters import specs_from_dataclass
 from sango_sim.config import SimConfig
 from sango_sim_ros.config import SimNodeConfig
-from sango_tools.ros_graph import RosGraph, grouping_node, policy_node, sim_node
+from sango_tools.ros_graph import NodeSpec, RosGraph, grouping_node, policy_node, sim_node
 
 pytestmark = pytest.mark.ros
 
@@ -98,6 +98,10 @@ def test_runtime_rejections_name_the_parameter(graph: RosGraph) -> None:
     assert not r.successful and "input_timeout_s" in r.reason
     r = _set(graph, "policy_node", observation__k_people=3)[0]
     assert not r.successful  # the model's sizes are read-only
+    # Valid alone, but no start and goal can be placed that far apart in the world: refused
+    # when set (it once passed and crashed the node at the next reset).
+    r = _set(graph, "sim_node", agent__min_start_goal_m=1000.0)[0]
+    assert not r.successful and "min_start_goal_m" in r.reason
     assert _get(graph, "sim_node", "rate_hz").double_value == 10.0
     assert _get(graph, "grouping_node", "eps_m").double_value == 1.5
     graph.check_alive()
@@ -134,6 +138,8 @@ MOVES_MODEL = ROOT / "docs" / "results" / "moves" / "moves-grouping.zip"
         (sim_node(rate_hz=5), "rate_hz must be a float"),
         (sim_node(**{"people.speed_min_mps": 3.0}), "speed_min_mps"),
         (grouping_node(backend="gpu"), "backend"),
+        # Valid values whose world places no start and goal: once a traceback and status 1.
+        (sim_node(**{"agent.min_start_goal_m": 1000.0}), "min_start_goal_m"),
         (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "not found"),
         (policy_node(policy="ppo", model_path="/nonexistent/model.zip"), "model file not found"),
         (
@@ -184,6 +190,38 @@ def test_params_yaml_matches_the_dataclass_defaults(
     defaults = {s.name: s.default for s in specs}
     assert set(values) <= set(defaults)
     assert {k: defaults[k] for k in values} == values
+
+
+def test_a_bad_params_file_or_override_is_one_error_line(tmp_path: Path) -> None:
+    """rcl refuses these in rclpy.init, which once gave a 20-line traceback and status 1."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("sim_node: {ros__parameters: [unclosed\n")
+    specs = [
+        NodeSpec("sango_sim", "sim_node", {}, params_file=str(bad)),
+        NodeSpec("sango_grouping", "grouping_node", {}, params_file=str(tmp_path / "none.yaml")),
+    ]
+    for spec in specs:
+        g = RosGraph([spec])
+        try:
+            g.start()
+            code = g.procs[spec.node_name].wait(timeout=90)
+            text = g.log_text(spec.node_name)
+        finally:
+            g.stop()
+        assert code == 2, text
+        assert "error: cannot start" in text and "Traceback" not in text, text
+
+
+def test_a_misspelt_override_is_named_in_a_warning() -> None:
+    spec = grouping_node(eps_mm=1.0)  # rclpy ignores overrides the node does not declare
+    g = RosGraph([spec])
+    try:
+        g.start()
+        g.wait_connected(90.0)
+        g.wait_for(lambda: "eps_mm" in g.log_text("grouping_node"), 10, "the warning")
+        assert "name no parameter of this node: eps_mm" in g.log_text("grouping_node")
+    finally:
+        g.stop()
 
 
 def test_a_params_file_is_applied() -> None:

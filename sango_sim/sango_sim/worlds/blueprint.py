@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from ..config import WorldConfig
+from ..config import MAX_WORLD_CELLS, WorldConfig
 from ..errors import BlueprintError
 from .grid import BOUNDARY, FREE, WALL
 
@@ -37,7 +37,7 @@ def resolve_blueprint(name_or_path: str) -> Path:
     return Path(name_or_path)
 
 
-MAX_BLUEPRINT_PIXELS = 25_000_000
+MAX_BLUEPRINT_PIXELS = MAX_WORLD_CELLS
 """The most pixels a blueprint image, or the grid it is rescaled to, may have: 5,000 x 5,000,
 a 500 m square at 0.1 m cells. A few kilobytes of PNG can declare gigapixels; the grid, its
 flow fields and its LiDAR tables take tens of bytes a cell."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import rclpy
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 from rclpy.node import Node
@@ -23,6 +24,7 @@ from visualization_msgs.msg import MarkerArray
 from sango_grouping import Group, GroupingConfig, GroupTracker
 from sango_msgs_py import MessageError, names
 from sango_msgs_py.groups import groups_to_msg
+from sango_msgs_py.limits import MAX_PERSON_ID
 from sango_msgs_py.markers import group_markers
 from sango_msgs_py.obstacles import Obstacles, obstacles_from_msg
 from sango_msgs_py.odom import OdomData, odom_from_msg
@@ -37,8 +39,6 @@ from sango_msgs_py.stamps import NS_PER_S
 from sango_sim.params import param, validate_fields
 
 WARN_EVERY_S = 2.0
-MAX_PERSON_ID = 100_000
-"""Person ids index a dense array; larger ids are rejected as malformed."""
 
 
 @dataclass(frozen=True)
@@ -157,18 +157,22 @@ class GroupingNode(Node):
             return
         try:
             groups, xy = group_step(self.tracker, obs, odom.xy, obs.stamp_ns / NS_PER_S)
-        except (MessageError, ValueError) as exc:
-            self._warn("step", f"ignored step: {exc}")
+
+            def member_xy(g: Group) -> NDArray[np.float64] | None:
+                return xy[list(g.members)] if g.visible else None
+
+            out = groups_to_msg(groups, obs.stamp_ns, member_xy)
+            markers = group_markers(
+                groups, self.tracker.previous, obs.stamp_ns, self.cfg.marker_lifetime_s
+            )
+        except Exception as exc:  # whatever a message made of the step: the node goes on
+            if not rclpy.ok():
+                raise  # stopping: run_node ends the spin
+            self._warn("step", f"ignored step: {type(exc).__name__}: {exc}")
             return
         self.last_done_ns = obs.stamp_ns
-
-        def member_xy(g: Group) -> NDArray[np.float64] | None:
-            return xy[list(g.members)] if g.visible else None
-
-        self.pub_groups.publish(groups_to_msg(groups, obs.stamp_ns, member_xy))
-        self.pub_markers.publish(
-            group_markers(groups, self.tracker.previous, obs.stamp_ns, self.cfg.marker_lifetime_s)
-        )
+        self.pub_groups.publish(out)
+        self.pub_markers.publish(markers)
 
 
 def main(args: Sequence[str] | None = None) -> int:

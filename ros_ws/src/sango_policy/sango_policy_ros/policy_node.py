@@ -21,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+import rclpy
 from geometry_msgs.msg import PoseStamped, Twist
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
@@ -328,7 +329,12 @@ class PolicyNode(Node):
         if self.map is None or self.goal is None or self.goal.stamp_ns != self.map.stamp_ns:
             return
         if self.scan is not None:
-            self._static_world(self.scan.ranges.size, self.scan.range_max_m)
+            try:
+                self._static_world(self.scan.ranges.size, self.scan.range_max_m)
+            except Exception as exc:  # a map and scan that do not fit together
+                if not rclpy.ok():
+                    raise
+                self._warn("map", f"map not prepared: {type(exc).__name__}: {exc}")
 
     def _on_scan(self, msg: LaserScan) -> None:
         if (scan := self._decode("scan", scan_from_msg, msg)) is not None:
@@ -428,7 +434,9 @@ class PolicyNode(Node):
                 ob = build_observation(inp, self.obs_cfg, self.cfg.grouping)
                 action, _ = self.model.predict(ob, deterministic=True)
                 move = int(action)
-        except (ValueError, IndexError) as exc:  # inconsistent inputs (map vs. pose, sizes)
+        except Exception as exc:  # inputs that do not fit together: the node goes on
+            if not rclpy.ok():
+                raise  # stopping: run_node ends the spin
             self._warn("decide", f"step {stamp} not decided: {type(exc).__name__}: {exc}")
             return
         self._publish(move, stamp)

@@ -51,6 +51,7 @@ from sango_policy.metrics import summarise
 from sango_policy.world import EpisodeMeter
 from sango_sim.actions import STAY
 from sango_sim.config import SimConfig
+from sango_sim.errors import SimError
 from sango_sim.params import from_dict
 from sango_sim.scenarios import get_scenario
 from sango_sim.simulator import Simulator
@@ -58,6 +59,9 @@ from sango_sim.warmup import cache_dir, kernel_stats
 from sango_sim_ros.config import SimNodeConfig
 
 WARN_EVERY_S = 2.0
+START_TRIES = 10
+"""Seeds an episode start tries before the node pauses (a world that places no start, goal
+or crowd for this many seeds in a row)."""
 UNANSWERED_KEPT = 50
 
 
@@ -109,6 +113,7 @@ class SimNode(Node):
                 specs_from_dataclass(SimConfig, scenario),
                 lambda v: from_dict(SimConfig, nested(v)),
                 self._sim_config_changed,
+                check=self._check_sim_config,
             )
             self.sim_cfg: SimConfig = self.sim_params.declare(self)
         except ParameterStartError as exc:
@@ -116,10 +121,13 @@ class SimNode(Node):
         self.executor_kind = self.cfg.executor
         self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
         self._pending_sim_cfg: SimConfig | None = None
-        self.world = self._build_world()
+        self.next_seed = self.cfg.seed + 1
+        try:
+            self.world = self._build_world()
+        except SimError as exc:  # a world the parameters cannot place a start, goal or crowd in
+            raise NodeStartError(str(exc)) from None
         self.episode = 0
         self.episode_seed = self.cfg.seed
-        self.next_seed = self.cfg.seed + 1
         self.episodes_done = 0
         self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
         self.clock_ns = 0
@@ -196,6 +204,16 @@ class SimNode(Node):
             self.next_seed = cfg.seed
         self.get_logger().info(f"parameters {sorted(changed)} set")
 
+    def _check_sim_config(self, cfg: SimConfig) -> None:
+        """A change is taken only when the next episode can start with it: its world is
+        built with the next episode's seed, so that episode will start. (A later seed that
+        could not place its start, goal or crowd is reported when it comes,
+        :meth:`_start_episode`.)"""
+        try:
+            Simulator(cfg, seed=self.next_seed)
+        except SimError as exc:
+            raise ValueError(str(exc)) from None
+
     def _sim_config_changed(self, cfg: SimConfig, changed: set[str]) -> None:
         self._pending_sim_cfg = cfg
         self.get_logger().info(f"parameters {sorted(changed)} set; they apply at the next episode")
@@ -203,12 +221,31 @@ class SimNode(Node):
     # ------------------------------------------------------------------ episodes
     def _start_episode(self) -> None:
         self.need_reset = False
-        if self._pending_sim_cfg is not None:
-            self.sim_cfg, self._pending_sim_cfg = self._pending_sim_cfg, None
-            self.world = EpisodeMeter(self.sim_cfg, seed=self.next_seed)
-            self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
-        else:
-            self.world.reset(self.next_seed)
+        pending, self._pending_sim_cfg = self._pending_sim_cfg, None
+        log = self.get_logger()
+        started = False
+        if pending is not None:
+            try:
+                self.world = EpisodeMeter(pending, seed=self.next_seed)
+                self.sim_cfg = pending
+                self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
+                started = True
+            except SimError as exc:  # checked with the seed that was next when it was set
+                log.error(
+                    f"the parameters set during the last episode cannot start episode seed "
+                    f"{self.next_seed} ({exc}); it starts with the previous ones"
+                )
+        if not started:
+            for _ in range(START_TRIES):
+                try:
+                    self.world.reset(self.next_seed)
+                    break
+                except SimError as exc:  # this seed placed no start, goal or crowd
+                    log.error(f"episode seed {self.next_seed}: {exc}; trying the next seed")
+                    self.next_seed += 1
+            else:
+                log.error(f"no episode started in {START_TRIES} seeds: paused")
+                self.running = False
         self.episode += 1
         self.episode_seed = self.next_seed
         self.next_seed += 1
@@ -352,7 +389,7 @@ class SimNode(Node):
     # ------------------------------------------------------------------ services
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Any:
         self.reset_began = time.monotonic()
-        if self.world.stats.steps:
+        if self.world.stats.steps and not self.need_reset:  # not already reported as ended
             self._publish_outcome("reset")
         self._start_episode()
         response.success = True

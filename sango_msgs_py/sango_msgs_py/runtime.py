@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from sango_sim.errors import interrupted
 from sango_sim.params import param
 
 from .stop import StopSignals
@@ -73,23 +74,6 @@ def make_executor(kind: str) -> Any:
 
         return SingleThreadedExecutor()
     raise ValueError(f"executor must be one of {EXECUTORS}, got {kind!r}")
-
-
-def interrupted(exc: BaseException) -> bool:
-    """Whether ``exc`` comes of a Ctrl-C (KeyboardInterrupt in its chain of causes).
-
-    A SIGINT that arrives while a callback is inside a numba kernel raises KeyboardInterrupt
-    as the kernel returns, and CPython reports that as a SystemError ("returned a result
-    with an exception set") caused by the KeyboardInterrupt; rclpy's own SIGINT handling may
-    not have shut the context down yet, so ``rclpy.ok()`` alone does not tell."""
-    seen: set[int] = set()
-    e: BaseException | None = exc
-    while e is not None and id(e) not in seen:
-        if isinstance(e, KeyboardInterrupt):
-            return True
-        seen.add(id(e))
-        e = e.__cause__ or e.__context__
-    return False
 
 
 def _warn_unknown_overrides(node: Any) -> None:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from sango_sim.errors import ConfigError
+from sango_sim.errors import ConfigError, interrupted
 from sango_sim.params import from_dict, param, validate_fields
 
 from .errors import PolicyError
@@ -148,7 +148,9 @@ class _EpisodeLogger:
         "wall_s",
     )
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, wall_s: float = 0.0) -> None:
+        """``wall_s``: the run's wall-clock seconds so far (a resumed run's ``wall_s`` goes
+        on from its last kept row)."""
         new = not path.exists()
         # Line-buffered: every episode's row is in the file once written, so `sango plots`
         # reads a run that is still training, or one that was killed, up to its last episode.
@@ -156,7 +158,7 @@ class _EpisodeLogger:
         self.w = csv.writer(self.f)
         if new:
             self.w.writerow(self.FIELDS)
-        self.t0 = time.time()
+        self.t0 = time.time() - wall_s
 
     def row(self, timesteps: int, scenario: str, m: dict[str, float]) -> None:
         self.w.writerow(
@@ -175,6 +177,35 @@ class _EpisodeLogger:
 
     def close(self) -> None:
         self.f.close()
+
+
+def _keep_rows_until(path: Path, timesteps: int) -> float:
+    """Drop the rows of ``path`` (an episodes.csv) logged after ``timesteps``: a run stopped
+    after its checkpoint logged episodes its resumed run takes again. Rows whose timesteps do
+    not read as a number are dropped too. Returns the last kept row's ``wall_s`` (0.0 for
+    none); no file, nothing done."""
+    if not path.is_file():
+        return 0.0
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return 0.0
+    head, kept = rows[0], []
+    for r in rows[1:]:
+        try:
+            if r and int(r[0]) <= timesteps:
+                kept.append(r)
+        except ValueError:
+            continue
+    if len(kept) < len(rows) - 1:
+        tmp = path.with_name(path.name + ".tmp")
+        with tmp.open("w", newline="") as f:
+            csv.writer(f).writerows([head, *kept])
+        os.replace(tmp, path)
+    try:
+        return float(kept[-1][head.index("wall_s")]) if kept else 0.0
+    except (ValueError, IndexError):
+        return 0.0
 
 
 NORMALIZER_ENTRY = "sango_vecnormalize.json"
@@ -356,6 +387,7 @@ def train(
     normaliser's state (:data:`NORMALIZER_ENTRY`), which a resumed run restores. Checkpoints are
     loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
     t_start = time.perf_counter()
+    given_cfg = cfg
     cfg = cfg or TrainConfig()
     if out.exists() and not out.is_dir():
         raise PolicyError(f"{out}: exists and is not a directory (the run directory)")
@@ -366,7 +398,14 @@ def train(
                 f"{out} already holds a training run ({', '.join(held)}): continue it with "
                 "resume (--resume) into itself, or give another run directory"
             )
-    out.mkdir(parents=True, exist_ok=True)
+    if resume is not None and not resume.is_dir():
+        raise PolicyError(f"{resume}: no such run directory to resume")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PolicyError(
+            f"{out}: cannot be made a run directory ({exc.strerror or exc})"
+        ) from None
     if resume is not None and (resume / "run.json").is_file():
         try:
             recorded_run = json.loads((resume / "run.json").read_text())
@@ -375,6 +414,10 @@ def train(
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise PolicyError(f"{resume / 'run.json'}: not a run record ({exc})") from None
         try:
+            if given_cfg is None and recorded_run.get("train"):
+                # The run's own recipe (gamma, n_envs, checkpoint_every, ...), as for the
+                # reward, sim and observation below; a --config given now wins.
+                cfg = from_dict(TrainConfig, recorded_run["train"], prefix="train.")
             if reward is None and recorded_run.get("reward"):
                 reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
             if sim_overrides is None:
@@ -525,7 +568,10 @@ def train(
             "process_seconds_before_ppo": process_age_s(),
         }
         (out / "run.json").write_text(json.dumps(meta, indent=2))
-        log = _EpisodeLogger(out / "episodes.csv")
+        wall = 0.0
+        if start_from is not None:  # rows past the checkpoint are of steps now taken again
+            wall = _keep_rows_until(out / "episodes.csv", model.num_timesteps)
+        log = _EpisodeLogger(out / "episodes.csv", wall)
     except BaseException:
         venv.close()
         if demos is not None:
@@ -555,6 +601,10 @@ def train(
             reset_num_timesteps=start_from is None,
             tb_log_name="ppo",
         )
+    except BaseException as exc:
+        if interrupted(exc):  # Ctrl-C: the run so far is kept for --resume
+            _atomic_save(model, ckpt, obs_cfg, normalizer)
+        raise
     finally:
         log.close()
         venv.close()

@@ -583,10 +583,16 @@ class SangoVecEnv(VecEnv):  # type: ignore[misc]
         ]
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        """As ``DummyVecEnv`` over ``Monitor`` answers: this VecEnv keeps Monitor's episode
+        records in the infos itself (SB3's ``evaluate_policy`` reads them when the envs are
+        Monitor-wrapped), so an env counts as wrapped in Monitor and its bases too."""
         from stable_baselines3.common import env_util
+        from stable_baselines3.common.monitor import Monitor
 
+        monitored = issubclass(Monitor, wrapper_class)
         return [
-            env_util.is_wrapped(self.envs[i], wrapper_class) for i in self._get_indices(indices)
+            monitored or env_util.is_wrapped(self.envs[i], wrapper_class)
+            for i in self._get_indices(indices)
         ]
 
     def get_images(self) -> Sequence[np.ndarray | None]:

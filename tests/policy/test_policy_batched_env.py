@@ -4,6 +4,7 @@ same weights on it; build_observations' rows are build_observation's."""
 
 import tempfile
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -142,6 +143,10 @@ def test_as_shards_in_two_processes(monkeypatch, slab, dtype, by_pipe, local) ->
     piped: list[int] = []
     try:
         assert (sh._channels[0] is not None) == vec_env.SHARED_STEPS
+        # Monitor's episode records are in the infos: SB3's evaluate_policy reads them when
+        # the envs say they are Monitor-wrapped, as DummyVecEnv over Monitor says.
+        for wrapper in (Monitor, gym.Wrapper, gym.ObservationWrapper):
+            assert sh.env_is_wrapped(wrapper) == ref.env_is_wrapped(wrapper), wrapper
         _through_pipe_or_channel(sh, piped)
         ref.seed(3)
         sh.seed(3)

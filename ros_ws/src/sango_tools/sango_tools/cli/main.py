@@ -164,6 +164,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         # One error: line; a message's further lines (a node's log tail) follow indented.
         sys.stderr.write("".join([f"error: {first}\n", *(f"  {r}\n" for r in rest[:20])]))
         return 2
+    except Exception as exc:
+        from sango_sim.errors import interrupted
+
+        if not interrupted(exc):
+            raise
+        # Ctrl-C inside a compiled kernel: CPython reports a SystemError caused by it.
+        sys.stderr.write("error: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,0 +1,97 @@
+"""A training run's directory stays usable: a run stopped with Ctrl-C keeps a checkpoint and
+resumes with its own recipe, a resume drops the rows its checkpoint had not reached, and an
+unusable ``--out`` or ``--resume`` is one error line (a read-only review reproduced each)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+SANGO = [sys.executable, "-m", "sango_tools.cli.main"]
+RECIPE = (
+    "bc_demo_steps: 0\nn_envs: 2\nenv_processes: 1\nn_steps: 64\nbatch_size: 64\n"
+    "n_epochs: 1\nnet_arch: [8]\ngamma: 0.99\ncheckpoint_every: 1000000\n"
+)
+
+
+def _timesteps(run: Path) -> list[int]:
+    with (run / "episodes.csv").open(newline="") as f:
+        return [int(r["timesteps"]) for r in csv.DictReader(f)]
+
+
+def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: Path) -> None:
+    cfg = tmp_path / "recipe.yaml"
+    cfg.write_text(RECIPE)
+    run = tmp_path / "run"
+    train = [*SANGO, "train", "--scenario", "cog-simple", "--steps", "200000", "--no-progress"]
+    proc = subprocess.Popen(
+        [*train, "--out", str(run), "--config", str(cfg)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            csv_file = run / "episodes.csv"
+            if csv_file.is_file() and len(csv_file.read_text().splitlines()) > 4:
+                break
+            time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "error: interrupted", err
+    # Before, no checkpoint was written before checkpoint_every steps: the directory could be
+    # neither resumed ("no checkpoint") nor trained into again ("already holds a run").
+    assert (run / "checkpoint.zip").is_file()
+    # A row past the checkpoint (a run killed between checkpoints logs such rows) is dropped.
+    with (run / "episodes.csv").open("a", newline="") as f:
+        csv.writer(f).writerow([10**9, "cog-simple", 0, 1, 0, 0, 0, 0, 1.0])
+    r = subprocess.run(
+        [*train[:6], "--steps", "3000", "--no-progress", "--resume", str(run)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    recorded = json.loads((run / "run.json").read_text())["train"]
+    # Without --config the resumed run trains with the run's own recipe (it used the defaults,
+    # and run.json said so: gamma 0.97, 4 envs).
+    assert recorded["gamma"] == 0.99 and recorded["n_envs"] == 2
+    steps = _timesteps(run)
+    assert 10**9 not in steps and steps == sorted(steps), steps
+
+
+@pytest.mark.parametrize("flag", ["--out", "--resume"])
+def test_an_unusable_run_directory_is_one_error_line(tmp_path: Path, flag: str) -> None:
+    where = "/dev/null/run" if flag == "--out" else str(tmp_path / "none")
+    r = subprocess.run(
+        [*SANGO, "train", "--scenario", "cog-simple", "--steps", "100", flag, where],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and where in lines[0], r.stderr
+    assert not (tmp_path / "none").exists()  # a resume of nothing made an empty directory
+
+
+def test_ctrl_c_inside_a_compiled_call_exits_130(monkeypatch: pytest.MonkeyPatch, capsys) -> None:
+    """A SIGINT landing in a numba kernel surfaces as a SystemError caused by the
+    KeyboardInterrupt (4 of 5 Ctrl-Cs of `eval --policy predictive` gave a traceback)."""
+    from sango_tools.cli import main as cli
+    from sango_tools.cli.commands import eval as eval_command
+
+    def run(args: object) -> int:
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("returned a result with an exception set") from exc
+
+    monkeypatch.setattr(eval_command, "run", run)
+    assert cli.main(["eval", "--scenario", "cog-simple"]) == 130
+    assert capsys.readouterr().err.strip() == "error: interrupted"

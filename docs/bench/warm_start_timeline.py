@@ -15,7 +15,8 @@ Each round prints, in seconds from the process's start (``training.process_age_s
 - PPO, and the share of the run before it.
 
 Then, for comparison on the same machine, the same 30,000 pairs collected with nothing else
-running (two processes, as training collects them), and cloning's CPU time. Round 1 is the
+running (two processes, as training collects them), and the share before PPO each round would
+have with every import and build free (those pairs plus its cloning). Round 1 is the
 first start of the process: numba's kernels load from the cache then (later rounds have them
 loaded: expect round 1's phases to be the longer ones)."""
 

@@ -45,6 +45,7 @@ class WarnThrottle:
         self.period_s = period_s
         self._last: dict[str, float] = {}
         self._held: dict[str, int] = {}
+        self._failed_types: set[str] = set()
 
     def __call__(self, kind: str, text: str) -> None:
         now = time.monotonic()
@@ -56,6 +57,25 @@ class WarnThrottle:
         self._last[kind] = now
         self.logger.warning(
             text + (f" ({held} more like it since the last warning)" if held else "")
+        )
+
+    def failed(self, kind: str, text: str, exc: BaseException) -> None:
+        """A step a callback skipped because ``exc`` was raised. Inputs that do not fit
+        together raise ValueError or IndexError (a pose off the map, sizes that disagree):
+        throttled warnings. Any other exception may be a programming error: the first of its
+        type is logged as an error with its traceback, so it shows where it is, later ones as
+        throttled warnings."""
+        import traceback
+
+        name = type(exc).__name__
+        seen = self._failed_types
+        if isinstance(exc, ValueError | IndexError) or name in seen:
+            self(kind, f"{text}: {name}: {exc}")
+            return
+        seen.add(name)
+        tb = "".join(traceback.format_exception(exc)).rstrip()
+        self.logger.error(
+            f"{text}: {name}: {exc} (the first {name}; later ones are warnings)\n{tb}"
         )
 
 

@@ -64,10 +64,10 @@ class WorldConfig:
         if self.kind == "mosang" and not self.blueprint:
             raise ConfigError("world.blueprint must be set for a mosang world")
         if self.kind == "cog":
-            cells = (self.width_m / self.resolution_m + 2) * (
-                self.height_m / self.resolution_m + 2
-            )
-            if not cells <= MAX_WORLD_CELLS:  # also catches an overflow to inf
+            cols, rows = self.width_m / self.resolution_m, self.height_m / self.resolution_m
+            # The hall's grid as worlds/cog.py sizes it (a wall ring round it).
+            fits = cols < MAX_WORLD_CELLS and rows < MAX_WORLD_CELLS  # finite: round() works
+            if not (fits and (round(cols) + 2) * (round(rows) + 2) <= MAX_WORLD_CELLS):
                 raise ConfigError(
                     f"world.width_m x world.height_m: {self.width_m:g} x {self.height_m:g} m at "
                     f"{self.resolution_m:g} m cells is over the {MAX_WORLD_CELLS:,} cells a world "

@@ -54,14 +54,17 @@ def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: 
     # A row past the checkpoint (a run killed between checkpoints logs such rows) is dropped.
     with (run / "episodes.csv").open("a", newline="") as f:
         csv.writer(f).writerow([10**9, "cog-simple", 0, 1, 0, 0, 0, 0, 1.0])
+    reward_only = tmp_path / "reward-only.yaml"  # no TrainConfig field: the run's recipe stays
+    reward_only.write_text("reward: {}\n")
     r = subprocess.run(
-        [*train[:6], "--steps", "3000", "--no-progress", "--resume", str(run)],
+        [*train[:6], "--steps", "3000", "--no-progress", "--resume", str(run),
+         "--config", str(reward_only)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
     recorded = json.loads((run / "run.json").read_text())["train"]
-    # Without --config the resumed run trains with the run's own recipe (it used the defaults,
-    # and run.json said so: gamma 0.97, 4 envs).
+    # The resumed run trains with the run's own recipe (it used the defaults, and run.json
+    # said so: gamma 0.97, 4 envs).
     assert recorded["gamma"] == 0.99 and recorded["n_envs"] == 2
     steps = _timesteps(run)
     assert 10**9 not in steps and steps == sorted(steps), steps
@@ -95,3 +98,55 @@ def test_ctrl_c_inside_a_compiled_call_exits_130(monkeypatch: pytest.MonkeyPatch
     monkeypatch.setattr(eval_command, "run", run)
     assert cli.main(["eval", "--scenario", "cog-simple"]) == 130
     assert capsys.readouterr().err.strip() == "error: interrupted"
+
+
+def test_outputs_append_to_streams_and_new_files_get_the_umask(tmp_path: Path) -> None:
+    """/dev/stdout redirected to a file (``>> log``) was replaced by the JSON alone; a new
+    --json file was made 0600 (mkstemp's mode)."""
+    import os
+
+    from sango_tools.cli.outputs import write_text
+
+    mask = os.umask(0o022)
+    try:
+        write_text(tmp_path / "new.json", "{}\n")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "new.json").stat().st_mode & 0o777 == 0o644
+    log = tmp_path / "log.txt"
+    log.write_text("kept\n")
+    code = (
+        "from sango_tools.cli.outputs import write_text\n"
+        "print('before', flush=True)\n"
+        "write_text('/dev/stdout', 'JSON\\n')\n"
+        "print('after')\n"
+    )
+    with log.open("a") as out:
+        subprocess.run([sys.executable, "-c", code], stdout=out, check=True, timeout=60)
+    assert log.read_text() == "kept\nbefore\nJSON\nafter\n"
+
+
+def test_a_failed_step_logs_its_first_unexpected_exception_with_the_traceback() -> None:
+    from sango_msgs_py.runtime import WarnThrottle
+
+    class Logger:
+        def __init__(self) -> None:
+            self.lines: list[tuple[str, str]] = []
+
+        def warning(self, text: str) -> None:
+            self.lines.append(("warning", text))
+
+        def error(self, text: str) -> None:
+            self.lines.append(("error", text))
+
+    log = Logger()
+    warn = WarnThrottle(log, period_s=0.0)
+    for exc in (ValueError("pose off the map"), AttributeError("no x"), AttributeError("no x")):
+        try:
+            raise exc
+        except Exception as caught:
+            warn.failed("decide", "step 5 not decided", caught)
+    kinds = [k for k, _ in log.lines]
+    assert kinds == ["warning", "error", "warning"], log.lines
+    assert "Traceback" in log.lines[1][1] and "raise exc" in log.lines[1][1]
+    assert "Traceback" not in log.lines[0][1] + log.lines[2][1]

@@ -168,7 +168,7 @@ class GroupingNode(Node):
         except Exception as exc:  # whatever a message made of the step: the node goes on
             if not rclpy.ok():
                 raise  # stopping: run_node ends the spin
-            self._warn("step", f"ignored step: {type(exc).__name__}: {exc}")
+            self._warn.failed("step", "ignored step", exc)
             return
         self.last_done_ns = obs.stamp_ns
         self.pub_groups.publish(out)

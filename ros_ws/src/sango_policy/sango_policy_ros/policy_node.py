@@ -334,7 +334,7 @@ class PolicyNode(Node):
             except Exception as exc:  # a map and scan that do not fit together
                 if not rclpy.ok():
                     raise
-                self._warn("map", f"map not prepared: {type(exc).__name__}: {exc}")
+                self._warn.failed("map", "map not prepared", exc)
 
     def _on_scan(self, msg: LaserScan) -> None:
         if (scan := self._decode("scan", scan_from_msg, msg)) is not None:
@@ -437,7 +437,7 @@ class PolicyNode(Node):
         except Exception as exc:  # inputs that do not fit together: the node goes on
             if not rclpy.ok():
                 raise  # stopping: run_node ends the spin
-            self._warn("decide", f"step {stamp} not decided: {type(exc).__name__}: {exc}")
+            self._warn.failed("decide", f"step {stamp} not decided", exc)
             return
         self._publish(move, stamp)
 

@@ -244,8 +244,12 @@ class SimNode(Node):
                     log.error(f"episode seed {self.next_seed}: {exc}; trying the next seed")
                     self.next_seed += 1
             else:
+                # The world is left half reset: nothing steps or is published until an
+                # episode starts (the next ~/reset, or ~/pause false, tries the next seeds).
                 log.error(f"no episode started in {START_TRIES} seeds: paused")
                 self.running = False
+                self.need_reset = True
+                return
         self.episode += 1
         self.episode_seed = self.next_seed
         self.next_seed += 1
@@ -392,8 +396,12 @@ class SimNode(Node):
         if self.world.stats.steps and not self.need_reset:  # not already reported as ended
             self._publish_outcome("reset")
         self._start_episode()
-        response.success = True
-        response.message = f"episode {self.episode}, seed {self.episode_seed}"
+        response.success = not self.need_reset
+        response.message = (
+            f"episode {self.episode}, seed {self.episode_seed}"
+            if response.success
+            else f"no episode could start (seeds up to {self.next_seed - 1}): see the log"
+        )
         return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> Any:

@@ -33,9 +33,9 @@ def output_file(
     or for special file systems). An existing file is left as it is; a new one is removed
     again. With the command's ``args``, it is also none of the files the command reads
     (``--policy``, ``--config``, ...) and none of its other outputs (``written`` names flags
-    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``). What exists and is
-    not a regular file (a FIFO, ``/dev/stdout``) is only checked for write permission: opening
-    a FIFO here would end its reader's input."""
+    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``). What is written in
+    place (``outputs.is_special``: a FIFO, ``/dev/stdout``) is only checked for write
+    permission: opening a FIFO here would end its reader's input."""
     if not path:
         return
     p = Path(path)
@@ -50,7 +50,9 @@ def output_file(
                 raise UsageError(f"{flag} {path}: is the file the command {what} ({other_flag})")
     if p.is_dir():
         raise UsageError(f"{flag} {path}: is a directory, give a file name")
-    if is_special(p):  # a FIFO, a terminal, /dev/stdout: written directly, opened only then
+    if is_special(p):  # a FIFO, a terminal, /dev/stdout: appended to, opened only then
+        if not p.exists():
+            raise UsageError(f"{flag} {path}: no such file, device or stream")
         if not os.access(p, os.W_OK):
             raise UsageError(f"{flag} {path}: cannot be written (permission denied)")
         return

@@ -90,13 +90,14 @@ def run(args: argparse.Namespace) -> int:
             for n in names:
                 scenario_config_with(n, sim)  # validate now: errors name the parameter
             sim_overrides = sim
-        cfg = from_dict(TrainConfig, data, prefix="train.")
+        # Without TrainConfig fields, a resumed run keeps its own recipe (run.json).
+        cfg = from_dict(TrainConfig, data, prefix="train.") if data else None
         if over:
             from dataclasses import asdict
 
             from sango_policy.reward import reward_preset
 
-            base = asdict(reward_preset(cfg.reward_preset))
+            base = asdict(reward_preset((cfg or TrainConfig()).reward_preset))
             reward = from_dict(RewardConfig, {**base, **over}, prefix="reward.")
     final = train(
         names,

@@ -291,7 +291,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
 
     def advance(self, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
         """:meth:`step` without the observation: (reward, terminated, truncated, info)."""
-        info, terms = self.world.step(int(action))
+        a = int(action)
+        if a != action:  # 2.7 was taken as move 2
+            raise ValueError(f"action must be an int in 0..8, got {action!r}")
+        info, terms = self.world.step(a)
         stats = self.world.stats
         out: dict[str, Any] = {
             "scenario": self.scenario_names[self._k],

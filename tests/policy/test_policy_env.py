@@ -143,3 +143,15 @@ def test_people_velocities_are_relative_to_the_robot() -> None:
     expected = np.clip(inp.agent_vel / speed, -1, 1).astype(np.float32)
     np.testing.assert_allclose(delta, np.broadcast_to(expected, delta.shape), atol=1e-6)
     np.testing.assert_allclose(rel["motion"], expected)
+
+
+def test_a_fractional_action_is_refused_not_truncated() -> None:
+    """step(2.7) was taken as move 2 (int() truncates); integers of any type still step."""
+    env = SangoEnv(scenario="cog-simple")
+    env.reset(seed=0)
+    for bad in (2.7, -0.5, 9):
+        with pytest.raises(ValueError, match="action must be an int in 0..8"):
+            env.step(bad)
+    env.step(np.int64(3))
+    env.step(np.array(4))
+    env.step(5.0)  # an integral float is that move

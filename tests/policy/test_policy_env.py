@@ -150,7 +150,7 @@ def test_a_fractional_action_is_refused_not_truncated() -> None:
     env = SangoEnv(scenario="cog-simple")
     env.reset(seed=0)
     for bad in (2.7, -0.5, 9):
-        with pytest.raises(ValueError, match="action must be an int in 0..8"):
+        with pytest.raises(ValueError, match=r"action must be an int in 0\.\.8"):
             env.step(bad)
     env.step(np.int64(3))
     env.step(np.array(4))

@@ -499,3 +499,37 @@ def test_record_bad_output_is_one_error_line(tmp_path: Path) -> None:
         assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr
     assert not (tmp_path / "file").is_dir()
     assert os.listdir(tmp_path / "full") == ["x"]
+
+
+@pytest.mark.parametrize("signals", [("SIGTERM",), ("SIGINT", "SIGINT"), ("SIGTERM", "SIGTERM")])
+def test_record_closes_its_bag_on_any_stop(tmp_path: Path, signals: tuple[str, ...]) -> None:
+    """A SIGTERM just after the start killed `sango record` (143) before its handler was in
+    place, and a second signal while the bag was closing (about a second) left it without
+    its metadata: in both cases a bag no reader opens, in a directory a new run refuses."""
+    import signal
+    import time
+
+    out = tmp_path / "bag"
+    domain = 150 + len(signals)
+    proc = subprocess.Popen(
+        sango("record", "--out", str(out)),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(domain),
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().startswith("sango record:")
+        if len(signals) == 2:
+            time.sleep(3.0)  # recording
+        for name in signals:
+            proc.send_signal(getattr(signal, name))
+            time.sleep(0.02)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    # A second signal that comes once the bag is closed, while the interpreter exits (its
+    # handlers are the defaults again by then), ends the process by that signal.
+    assert proc.returncode in (0, 130) or (len(signals) == 2 and proc.returncode < 0), err
+    assert "Traceback" not in err, err
+    if out.exists() or len(signals) == 2:  # a stop before the bag was opened leaves none
+        assert (out / "metadata.yaml").is_file(), err
+        assert Bag(out).meta["custom_data"]["sango.time_source"] == "wall"

@@ -31,6 +31,7 @@ import functools
 import importlib
 import os
 import re
+import signal
 import sys
 import tempfile
 import threading
@@ -244,6 +245,21 @@ class _Pending:
     clock_ns: int | None = field(compare=False, default=None)
 
 
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM ignored for the block (in the main thread; elsewhere nothing is
+    changed), then their handlers back: what closes a bag must run to its end."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
 class BagRecorder:
     """Records a graph's topics to a rosbag2/MCAP directory; see the module docstring.
 
@@ -304,8 +320,11 @@ class BagRecorder:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
-        if self.out.is_dir():
-            self.out.rmdir()  # an empty directory: the writer creates it
+        try:
+            if self.out.is_dir():
+                self.out.rmdir()  # an empty directory: the writer creates it
+        except OSError as exc:  # another recorder began writing into it meanwhile
+            raise RecordError(f"{self.out}: {exc.strerror or exc}") from None
         writer = Writer(self.out, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
         if self.compress:
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
@@ -339,19 +358,26 @@ class BagRecorder:
         return self
 
     def stop(self, linger_s: float = 0.0) -> RecordSummary:
-        """Keep recording ``linger_s`` more, then write everything and close the bag."""
-        if linger_s > 0 and self._thread is not None:
-            time.sleep(linger_s)
-        self._stopping.set()
-        if self._thread is not None:
-            self._thread.join(timeout=10.0)
-            self._thread = None
+        """Keep recording ``linger_s`` more, then write everything and close the bag. A
+        Ctrl-C or SIGTERM during the linger ends it; during the close (about a second) they
+        are held off (:func:`_signals_held`), so an impatient second Ctrl-C cannot leave a
+        bag without its metadata."""
         try:
-            if self._writer is not None:
-                self._flush(None)
-                self._finish_writer()
-        finally:
-            self._shutdown_node()
+            if linger_s > 0 and self._thread is not None:
+                time.sleep(linger_s)
+        except KeyboardInterrupt:
+            pass
+        with _signals_held():
+            self._stopping.set()
+            if self._thread is not None:
+                self._thread.join(timeout=10.0)
+                self._thread = None
+            try:
+                if self._writer is not None:
+                    self._flush(None)
+                    self._finish_writer()
+            finally:
+                self._shutdown_node()
         if self._error is not None:
             raise RecordError(f"recording failed: {self._error}") from self._error
         return self.summary()

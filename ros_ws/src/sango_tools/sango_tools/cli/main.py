@@ -144,7 +144,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
+    try:
+        parser = build_parser()  # imports every command's module: seconds on a cold start
+    except KeyboardInterrupt:
+        sys.stderr.write("error: interrupted\n")
+        return 130
     if not [a for a in argv if a != "--debug"]:
         sys.stderr.write(parser.format_help() + "\nerror: no command given\n")
         return 2

@@ -205,23 +205,27 @@ def run(args: argparse.Namespace) -> int:
     completed = False
     try:
         try:
-            graph.start()
-            how = (
-                "installed ros_ws executables"
-                if _installed(graph)
-                else "python -m (ros_ws not built)"
-            )
-            print(
-                f"sango demo: {args.scenario}, policy {label}, grouping "
-                f"{'on' if grouping else 'off'}; 3 nodes on ROS domain {graph.domain_id} ({how})"
-            )
-            sys.stdout.flush()
-            graph.wait_connected(timeout_s=90.0)
-            if args.bag:
-                bag = _start_bag(args, graph, label, grouping)
-            with sigterm_interrupts():  # SIGTERM stops the nodes and closes the bag too
+            with sigterm_interrupts():  # SIGTERM stops the nodes and closes the bag, as Ctrl-C
+                graph.start()
+                how = (
+                    "installed ros_ws executables"
+                    if _installed(graph)
+                    else "python -m (ros_ws not built)"
+                )
+                print(
+                    f"sango demo: {args.scenario}, policy {label}, grouping "
+                    f"{'on' if grouping else 'off'}; 3 nodes on ROS domain {graph.domain_id} "
+                    f"({how})"
+                )
+                sys.stdout.flush()
+                graph.wait_connected(timeout_s=90.0)
+                if args.bag:
+                    # Held from its start, so that a stop while it waits for the topics
+                    # still closes it (it was left open: an abort and an unreadable bag).
+                    bag = _open_bag(args, graph, label, grouping)
+                    _wait_bag_topics(bag, grouping)
                 _collect(graph, records, frames, args, timeout)
-            completed = True
+                completed = True
         except (RosGraphError, RecordError) as exc:
             failed = exc
         finally:
@@ -271,12 +275,11 @@ def bag_line(summary: Any) -> str:
     )
 
 
-def _start_bag(args: argparse.Namespace, graph: Any, label: str, grouping: bool) -> Any:
-    """A recorder on the graph's domain, subscribed to the graph's topics before the run."""
-    from sango_msgs_py import names
-    from sango_tools.record import BagRecorder, RecordError
+def _open_bag(args: argparse.Namespace, graph: Any, label: str, grouping: bool) -> Any:
+    """A recorder on the graph's domain, started (its bag open)."""
+    from sango_tools.record import BagRecorder
 
-    bag = BagRecorder(
+    return BagRecorder(
         args.bag,
         domain_id=graph.domain_id,
         custom_data={
@@ -287,6 +290,13 @@ def _start_bag(args: argparse.Namespace, graph: Any, label: str, grouping: bool)
             "sango.episodes": str(args.episodes),
         },
     ).start()
+
+
+def _wait_bag_topics(bag: Any, grouping: bool) -> None:
+    """Wait until the recorder is subscribed to the graph's topics, before the run."""
+    from sango_msgs_py import names
+    from sango_tools.record import RecordError
+
     wanted = [
         names.SCAN,
         names.ODOM,
@@ -306,7 +316,6 @@ def _start_bag(args: argparse.Namespace, graph: Any, label: str, grouping: bool)
     except RecordError:
         missing = [t for t in wanted if not bag.recording(t)]
         print(f"note: not recording {', '.join(missing)} (no publisher seen)")
-    return bag
 
 
 def _installed(graph: Any) -> bool:

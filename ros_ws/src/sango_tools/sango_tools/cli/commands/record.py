@@ -85,10 +85,11 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     failed: RecordError | None = None
     interrupted = False
-    try:
-        recorder.start()
-    except RecordError as exc:
-        raise UsageError(f"--out {exc}") from None
+    with sigterm_interrupts():  # from the start: a SIGTERM there killed it, the bag unclosed
+        try:
+            recorder.start()  # a stop during it closes the (empty) bag
+        except RecordError as exc:
+            raise UsageError(f"--out {exc}") from None
     try:
         with sigterm_interrupts():
             _wait(recorder, args, t0)

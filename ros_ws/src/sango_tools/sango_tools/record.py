@@ -357,6 +357,12 @@ class BagRecorder:
         self._thread.start()
         return self
 
+    @property
+    def is_open(self) -> bool:
+        """Whether the bag is open: :meth:`start` opened it and :meth:`stop` has not closed it
+        (a stop during :meth:`start` closes it there)."""
+        return self._writer is not None
+
     def stop(self, linger_s: float = 0.0) -> RecordSummary:
         """Keep recording ``linger_s`` more, then write everything and close the bag. A
         Ctrl-C or SIGTERM during the linger ends it; during the close (about a second) they

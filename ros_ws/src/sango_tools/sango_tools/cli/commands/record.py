@@ -85,24 +85,28 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.monotonic()
     failed: RecordError | None = None
     interrupted = False
-    with sigterm_interrupts():  # from the start: a SIGTERM there killed it, the bag unclosed
-        try:
-            recorder.start()  # a stop during it closes the (empty) bag
-        except RecordError as exc:
-            raise UsageError(f"--out {exc}") from None
+    # SIGTERM is a stop from the recorder's start on (it killed the process there, the bag
+    # unclosed); a stop during the start closes the (empty) bag there, any later one here.
     try:
         with sigterm_interrupts():
+            try:
+                recorder.start()
+            except RecordError as exc:
+                raise UsageError(f"--out {exc}") from None
             _wait(recorder, args, t0)
     except KeyboardInterrupt:
+        if not recorder.is_open:
+            raise  # stopped during the start: nothing recorded
         interrupted = True
     except RecordError as exc:
         failed = exc
     finally:
-        linger = LINGER_S if args.episodes is not None and failed is None else 0.0
-        try:
-            summary = recorder.stop(linger_s=0.0 if interrupted else linger)
-        except RecordError as exc:
-            failed = failed or exc
+        if recorder.is_open:
+            linger = LINGER_S if args.episodes is not None and failed is None else 0.0
+            try:
+                summary = recorder.stop(linger_s=0.0 if interrupted else linger)
+            except RecordError as exc:
+                failed = failed or exc
     if failed is not None:
         sys.stderr.write(f"error: {str(failed).splitlines()[0]}\n")
         return 1

@@ -13,7 +13,8 @@ import json
 import os
 import time
 import warnings
-from dataclasses import asdict, dataclass
+from collections.abc import Collection
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -374,6 +375,7 @@ def train(
     reward: RewardConfig | None = None,
     sim_overrides: dict[str, Any] | None = None,
     observation: ObservationConfig | None = None,
+    train_fields: Collection[str] | None = None,
 ) -> Path:
     """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
 
@@ -385,7 +387,11 @@ def train(
     its ObservationConfig (:func:`agents.ppo.model_observation_config` reads it back); with
     ``cfg.normalize_reward``, the checkpoints and the final model also record the reward
     normaliser's state (:data:`NORMALIZER_ENTRY`), which a resumed run restores. Checkpoints are
-    loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them."""
+    loaded with :func:`agents.ppo.load_ppo`, which unpickles nothing from them.
+
+    A resumed run trains with its run.json's TrainConfig when ``cfg`` is None; with
+    ``train_fields`` (the fields a ``--config`` named), it takes only those from ``cfg`` and
+    the rest from run.json; otherwise ``cfg`` whole."""
     t_start = time.perf_counter()
     given_cfg = cfg
     cfg = cfg or TrainConfig()
@@ -414,10 +420,12 @@ def train(
         except (OSError, UnicodeDecodeError, ValueError) as exc:
             raise PolicyError(f"{resume / 'run.json'}: not a run record ({exc})") from None
         try:
-            if given_cfg is None and recorded_run.get("train"):
+            if recorded_run.get("train") and (given_cfg is None or train_fields is not None):
                 # The run's own recipe (gamma, n_envs, checkpoint_every, ...), as for the
-                # reward, sim and observation below; a --config given now wins.
-                cfg = from_dict(TrainConfig, recorded_run["train"], prefix="train.")
+                # reward, sim and observation below; the fields given now win.
+                recorded = from_dict(TrainConfig, recorded_run["train"], prefix="train.")
+                now = {f: getattr(given_cfg, f) for f in train_fields or ()} if given_cfg else {}
+                cfg = replace(recorded, **now)
             if reward is None and recorded_run.get("reward"):
                 reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
             if sim_overrides is None:

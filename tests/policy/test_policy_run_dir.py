@@ -54,8 +54,9 @@ def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: 
     # A row past the checkpoint (a run killed between checkpoints logs such rows) is dropped.
     with (run / "episodes.csv").open("a", newline="") as f:
         csv.writer(f).writerow([10**9, "cog-simple", 0, 1, 0, 0, 0, 0, 1.0])
-    reward_only = tmp_path / "reward-only.yaml"  # no TrainConfig field: the run's recipe stays
-    reward_only.write_text("reward: {}\n")
+    # One TrainConfig field named now: that one changes, the rest of the run's recipe stays.
+    reward_only = tmp_path / "one-field.yaml"
+    reward_only.write_text("checkpoint_every: 100000\nreward: {}\n")
     r = subprocess.run(
         [*train[:6], "--steps", "3000", "--no-progress", "--resume", str(run),
          "--config", str(reward_only)],
@@ -66,6 +67,7 @@ def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: 
     # The resumed run trains with the run's own recipe (it used the defaults, and run.json
     # said so: gamma 0.97, 4 envs).
     assert recorded["gamma"] == 0.99 and recorded["n_envs"] == 2
+    assert recorded["checkpoint_every"] == 100000
     steps = _timesteps(run)
     assert 10**9 not in steps and steps == sorted(steps), steps
 

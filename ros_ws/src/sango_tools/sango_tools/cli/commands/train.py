@@ -60,6 +60,7 @@ def run(args: argparse.Namespace) -> int:
     tag = f"{names[0] if len(names) == 1 else 'mix'}-{'grouping' if grouping else 'nogrouping'}"
     out = Path(args.out or (args.resume or f"runs/{tag}"))
     cfg = None
+    train_fields: tuple[str, ...] | None = None
     reward = None
     sim_overrides = None
     observation = None
@@ -90,8 +91,9 @@ def run(args: argparse.Namespace) -> int:
             for n in names:
                 scenario_config_with(n, sim)  # validate now: errors name the parameter
             sim_overrides = sim
-        # Without TrainConfig fields, a resumed run keeps its own recipe (run.json).
+        # A resumed run takes the TrainConfig fields named here, the rest from its run.json.
         cfg = from_dict(TrainConfig, data, prefix="train.") if data else None
+        train_fields = tuple(data)
         if over:
             from dataclasses import asdict
 
@@ -107,6 +109,7 @@ def run(args: argparse.Namespace) -> int:
         out,
         cfg=cfg,
         resume=Path(args.resume) if args.resume else None,
+        train_fields=train_fields,
         progress=not args.no_progress,
         reward=reward,
         sim_overrides=sim_overrides,

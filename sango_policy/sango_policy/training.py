@@ -376,6 +376,7 @@ def train(
     sim_overrides: dict[str, Any] | None = None,
     observation: ObservationConfig | None = None,
     train_fields: Collection[str] | None = None,
+    reward_fields: Collection[str] | None = None,
 ) -> Path:
     """Train and write ``out/model.zip`` (+ checkpoints, CSV, TensorBoard, run.json).
 
@@ -391,7 +392,8 @@ def train(
 
     A resumed run trains with its run.json's TrainConfig when ``cfg`` is None; with
     ``train_fields`` (the fields a ``--config`` named), it takes only those from ``cfg`` and
-    the rest from run.json; otherwise ``cfg`` whole."""
+    the rest from run.json; otherwise ``cfg`` whole. ``reward`` and ``reward_fields`` are the
+    same for the RewardConfig."""
     t_start = time.perf_counter()
     given_cfg = cfg
     cfg = cfg or TrainConfig()
@@ -426,8 +428,10 @@ def train(
                 recorded = from_dict(TrainConfig, recorded_run["train"], prefix="train.")
                 now = {f: getattr(given_cfg, f) for f in train_fields or ()} if given_cfg else {}
                 cfg = replace(recorded, **now)
-            if reward is None and recorded_run.get("reward"):
-                reward = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
+            if recorded_run.get("reward") and (reward is None or reward_fields is not None):
+                ran = from_dict(RewardConfig, recorded_run["reward"], prefix="reward.")
+                now = {f: getattr(reward, f) for f in reward_fields or ()} if reward else {}
+                reward = replace(ran, **now)
             if sim_overrides is None:
                 sim_overrides = recorded_run.get("sim") or None
                 if sim_overrides is not None and not isinstance(sim_overrides, dict):

@@ -18,6 +18,7 @@ SANGO = [sys.executable, "-m", "sango_tools.cli.main"]
 RECIPE = (
     "bc_demo_steps: 0\nn_envs: 2\nenv_processes: 1\nn_steps: 64\nbatch_size: 64\n"
     "n_epochs: 1\nnet_arch: [8]\ngamma: 0.99\ncheckpoint_every: 1000000\n"
+    "reward: {collision_static: -21.0}\n"
 )
 
 
@@ -56,14 +57,17 @@ def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: 
         csv.writer(f).writerow([10**9, "cog-simple", 0, 1, 0, 0, 0, 0, 1.0])
     # One TrainConfig field named now: that one changes, the rest of the run's recipe stays.
     reward_only = tmp_path / "one-field.yaml"
-    reward_only.write_text("checkpoint_every: 100000\nreward: {}\n")
+    reward_only.write_text("checkpoint_every: 100000\nreward: {collision_boundary: -22.0}\n")
     r = subprocess.run(
         [*train[:6], "--steps", "3000", "--no-progress", "--resume", str(run),
          "--config", str(reward_only)],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr
-    recorded = json.loads((run / "run.json").read_text())["train"]
+    run_json = json.loads((run / "run.json").read_text())
+    recorded, reward = run_json["train"], run_json["reward"]
+    # The same for the reward: the field named now changes, the run's own others stay.
+    assert reward["collision_static"] == -21.0 and reward["collision_boundary"] == -22.0
     # The resumed run trains with the run's own recipe (it used the defaults, and run.json
     # said so: gamma 0.97, 4 envs).
     assert recorded["gamma"] == 0.99 and recorded["n_envs"] == 2

@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or (args.resume or f"runs/{tag}"))
     cfg = None
     train_fields: tuple[str, ...] | None = None
+    reward_fields: tuple[str, ...] | None = None
     reward = None
     sim_overrides = None
     observation = None
@@ -101,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
 
             base = asdict(reward_preset((cfg or TrainConfig()).reward_preset))
             reward = from_dict(RewardConfig, {**base, **over}, prefix="reward.")
+            reward_fields = tuple(over)  # a resumed run keeps the rest of its own reward
     final = train(
         names,
         grouping,
@@ -110,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
         cfg=cfg,
         resume=Path(args.resume) if args.resume else None,
         train_fields=train_fields,
+        reward_fields=reward_fields,
         progress=not args.no_progress,
         reward=reward,
         sim_overrides=sim_overrides,

@@ -9,8 +9,9 @@ messages always pass; the decoders refuse anything past one with a MessageError 
 
 from __future__ import annotations
 
-from sango_sim.config import MAX_BEAMS, MAX_PEOPLE, MAX_RANGE_M
-from sango_sim.worlds.blueprint import MAX_BLUEPRINT_PIXELS
+from sango_sim.config import MAX_BEAMS, MAX_PEOPLE, MAX_RANGE_M, MAX_WORLD_CELLS
+
+from .errors import MessageError
 
 MAX_COORD_M = 1.0e6
 """Positions (the robot, the goal, people, group centroids and hulls), in metres from the map
@@ -29,15 +30,13 @@ MAX_SCAN_BEAMS = MAX_BEAMS
 """Beams of a scan: the most the simulator's LiDAR may have."""
 MAX_SCAN_RANGE_M = MAX_RANGE_M
 """A scan's ``range_max``: the longest range the simulator's LiDAR may have."""
-MAX_MAP_CELLS = MAX_BLUEPRINT_PIXELS
-"""Cells of a map: the most a blueprint world may have."""
+MAX_MAP_CELLS = MAX_WORLD_CELLS
+"""Cells of a map: the most a simulated world may have."""
 
 
 def check_xy(what: str, x: float, y: float) -> None:
     """MessageError unless the point is finite and within :data:`MAX_COORD_M` of the origin
     on both axes."""
-    from .errors import MessageError
-
     if not (abs(x) <= MAX_COORD_M and abs(y) <= MAX_COORD_M):  # False for NaN too
         raise MessageError(
             f"{what}: position ({x}, {y}) is not finite or over {MAX_COORD_M:g} m from the origin"

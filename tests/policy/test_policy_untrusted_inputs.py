@@ -161,34 +161,31 @@ def test_a_failed_eval_leaves_the_trajectories_file_as_it_was(tmp_path: Path) ->
     assert '"kept"' not in traj.read_text() and traj.read_text().count("\n") > 1
 
 
-def test_trajectories_through_a_symlink_replace_its_target(tmp_path: Path) -> None:
-    target = tmp_path / "target.jsonl"
+def _eval_through_a_symlink(tmp_path: Path, flag: str, suffix: str) -> str:
+    """``sango eval`` writing ``flag`` to a symlink (to a 0640 file): the link stays, its
+    target gets the output with its mode kept, nothing else is left; the target's text."""
+    target = tmp_path / f"target{suffix}"
     target.write_text("old\n")
     target.chmod(0o640)
-    link = tmp_path / "link.jsonl"
+    link = tmp_path / f"link{suffix}"
     link.symlink_to(target.name)
     r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", "greedy",
-              "--trajectories", str(link))  # fmt: skip
+              flag, str(link))  # fmt: skip
     assert r.returncode == 0, r.stderr
-    assert link.is_symlink() and target.read_text().count("\n") > 1
+    assert link.is_symlink()
     assert target.stat().st_mode & 0o777 == 0o640
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.jsonl", "target.jsonl"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [link.name, target.name]
+    return target.read_text()
+
+
+def test_trajectories_through_a_symlink_replace_its_target(tmp_path: Path) -> None:
+    assert _eval_through_a_symlink(tmp_path, "--trajectories", ".jsonl").count("\n") > 1
 
 
 def test_json_through_a_symlink_replaces_its_target_and_a_pipe_is_written(tmp_path) -> None:
     """--json once replaced a symlink by a file of its own, and refused /dev/stdout when it
     was a pipe (the check resolved it to /proc's "pipe:[...]" name)."""
-    target = tmp_path / "target.json"
-    target.write_text("old\n")
-    target.chmod(0o640)
-    link = tmp_path / "link.json"
-    link.symlink_to(target.name)
-    r = sango("eval", "--scenario", "cog-simple", "--episodes", "1", "--policy", "greedy",
-              "--json", str(link))  # fmt: skip
-    assert r.returncode == 0, r.stderr
-    assert link.is_symlink() and json.loads(target.read_text())["episodes"] == 1
-    assert target.stat().st_mode & 0o777 == 0o640
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["link.json", "target.json"]
+    assert json.loads(_eval_through_a_symlink(tmp_path, "--json", ".json"))["episodes"] == 1
     r = sango(
         "eval",
         "--scenario",

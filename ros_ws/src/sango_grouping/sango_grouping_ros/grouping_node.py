@@ -24,7 +24,6 @@ from visualization_msgs.msg import MarkerArray
 from sango_grouping import Group, GroupingConfig, GroupTracker
 from sango_msgs_py import MessageError, names
 from sango_msgs_py.groups import groups_to_msg
-from sango_msgs_py.limits import MAX_PERSON_ID
 from sango_msgs_py.markers import group_markers
 from sango_msgs_py.obstacles import Obstacles, obstacles_from_msg
 from sango_msgs_py.odom import OdomData, odom_from_msg
@@ -67,11 +66,11 @@ def group_step(
 
     The tracker's member indices are rows of its input, so people are placed at the row of
     their id (rows without a person are NaN and skipped): members are person ids, and a
-    person keeps its id when the message order changes.
+    person keeps its id when the message order changes. The decoder
+    (``obstacles_from_msg``) bounds the ids (``sango_msgs_py.limits.MAX_PERSON_ID``), so the
+    array they index stays small.
     """
     ids = obstacles.ids
-    if len(ids) and (ids.min() < 0 or ids.max() > MAX_PERSON_ID):
-        raise MessageError(f"obstacles: ids must be in 0..{MAX_PERSON_ID}")
     size = int(ids.max()) + 1 if len(ids) else 0
     if np.array_equal(ids, np.arange(size)):
         xy, vel = obstacles.xy, obstacles.vel

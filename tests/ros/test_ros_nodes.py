@@ -136,9 +136,19 @@ def test_closed_loop_moves_the_robot_and_groups_match_steps(graph: RosGraph) -> 
     tap = _loop(graph, **{"people.n_dynamic": 20})
     tap.wait(lambda: len(tap.odom) > 30 and tap.moved_since(0), 60, "the robot to move")
     tap.wait(lambda: tap.stats.get("commanded", 0) > 10, 10, "commands to reach the sim")
-    odom_stamps = {s for s, _ in tap.odom}
-    assert tap.groups and all(g.stamp_ns in odom_stamps for g in tap.groups[-5:])
-    assert tap.echoes, "the policy echoes the stamp of each step it answers"
+
+    # The groups of a step come from the grouping node, one hop behind the odom, and the
+    # observer's groups subscription may match its publisher later than its odom one (a CI
+    # run on a loaded machine saw no groups yet when the robot had moved): wait for them.
+    def groups_match_steps() -> bool:
+        odom_stamps = {s for s, _ in tap.odom}
+        last = tap.groups[-5:]
+        return len(last) == 5 and all(g.stamp_ns in odom_stamps for g in last)
+
+    tap.wait(groups_match_steps, 60, "five groups messages stamped with the sim's steps")
+    # The same holds for the policy's topics: wait for them, and then they must be right.
+    tap.wait(lambda: len(tap.echoes) > 0, 30, "the policy's stamp echo of a step it answered")
+    tap.wait(lambda: len(tap.moves) > 10, 30, "ten of the policy's moves")
     moves = [m for _, m in tap.moves]
     assert set(moves) - {STAY}, "the greedy policy should move"
 

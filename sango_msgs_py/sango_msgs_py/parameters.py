@@ -150,6 +150,7 @@ class ParameterTable:
         self.values: dict[str, Any] = {}
         self.config: Any = None
         self._declaring = False
+        self._restoring = False
 
     def declare(self, node: Any) -> Any:
         """Declare every parameter (overrides from the command line or YAML apply), then
@@ -182,7 +183,7 @@ class ParameterTable:
             if reason is not None:
                 return SetParametersResult(successful=False, reason=reason)
             candidate[p.name] = _coerce(s, p.value)
-        if self._declaring:
+        if self._declaring or self._restoring:
             return SetParametersResult(successful=True)
         try:
             config = self.build(candidate)
@@ -200,8 +201,28 @@ class ParameterTable:
             if p.name in self.specs:
                 self.values[p.name] = _coerce(self.specs[p.name], p.value)
         self.config = self.build(dict(self.values))
-        if self.on_change is not None:
+        if self.on_change is not None and not self._restoring:
             self.on_change(self.config, changed)
+
+    def restore(self, node: Any, config: Any) -> list[str]:
+        """Set the node's parameters back to ``config``'s values (a config the node went back
+        to, when the one a runtime change gave could not be used after all), without the
+        check or ``on_change``: what ``ros2 param get`` shows is then what the node runs
+        with. Returns the names set back."""
+        from rclpy.parameter import Parameter
+
+        back = [
+            Parameter(name, value=_get_path(config, name))
+            for name in self.specs
+            if self.values[name] != _get_path(config, name)
+        ]
+        if back:
+            self._restoring = True
+            try:
+                node.set_parameters(back)
+            finally:
+                self._restoring = False
+        return [p.name for p in back]
 
 
 def _coerce(s: ParamSpec, value: Any) -> Any:

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+from std_srvs.srv import Trigger
 
 from sango_grouping import GroupingConfig
 from sango_msgs_py.parameters import specs_from_dataclass
@@ -116,6 +117,34 @@ def test_runtime_changes_apply(graph: RosGraph) -> None:
     # The nodes log the change as they apply it, before they reply.
     graph.wait_for(lambda: "apply at the next episode" in graph.log_text("sim_node"), 10, "log")
     graph.wait_for(lambda: "group memory cleared" in graph.log_text("grouping_node"), 10, "log")
+
+
+def test_a_change_the_next_episode_cannot_use_is_set_back() -> None:
+    """A change checked with the next episode's seed, whose seed then changes to one it cannot
+    start: the episode starts with the previous parameters, and the node's parameters show
+    them again (they kept showing the change the node was not running with)."""
+    # On env-1, a 17 m start-goal distance places seeds 0-2, not seed 3 (sango_sim.Simulator).
+    g = RosGraph([sim_node(autostart=False, seed=0)])
+    try:
+        g.start()
+        g.wait_connected(90.0)
+        before = _get(g, "sim_node", "agent.min_start_goal_m").double_value  # env-1's: 8 m
+        assert before < 17.0
+        assert _set(g, "sim_node", agent__min_start_goal_m=17.0)[0].successful  # seed 1: fine
+        assert _set(g, "sim_node", seed=3)[0].successful
+        reply = g.call(Trigger, "/sim_node/reset", Trigger.Request())
+        assert reply.success, reply.message
+        assert "seed 3" in reply.message
+        assert _get(g, "sim_node", "agent.min_start_goal_m").double_value == before
+        text = g.log_text("sim_node")
+        assert "it starts with the previous ones, and agent.min_start_goal_m is set back" in text
+        # The next change is checked and applied as usual.
+        assert _set(g, "sim_node", agent__min_start_goal_m=12.0)[0].successful
+        assert _get(g, "sim_node", "agent.min_start_goal_m").double_value == 12.0
+        g.check_alive()
+    finally:
+        codes = g.stop()
+    assert codes["sim_node"] == 0
 
 
 def test_descriptors_are_served(graph: RosGraph) -> None:

@@ -231,9 +231,11 @@ class SimNode(Node):
                 self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
                 started = True
             except SimError as exc:  # checked with the seed that was next when it was set
+                back = self.sim_params.restore(self, self.sim_cfg)
                 log.error(
                     f"the parameters set during the last episode cannot start episode seed "
-                    f"{self.next_seed} ({exc}); it starts with the previous ones"
+                    f"{self.next_seed} ({exc}); it starts with the previous ones, and "
+                    f"{', '.join(back)} {'is' if len(back) == 1 else 'are'} set back"
                 )
         if not started:
             for _ in range(START_TRIES):

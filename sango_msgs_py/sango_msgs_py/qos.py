@@ -35,8 +35,9 @@ TOPIC_QOS: dict[str, QosSpec] = {
 
 
 def qos_for(topic: str) -> QosSpec:
-    """The QoS of a SANGO topic (``DEFAULT`` for any topic not listed)."""
-    return TOPIC_QOS.get(topic, DEFAULT)
+    """The QoS of a SANGO topic, by its name in :mod:`.names` or its full name (``/scan``);
+    ``DEFAULT`` for any topic not listed."""
+    return TOPIC_QOS.get(topic, TOPIC_QOS.get(topic.removeprefix("/"), DEFAULT))
 
 
 def to_profile(spec: QosSpec) -> Any:

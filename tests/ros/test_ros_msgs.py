@@ -311,6 +311,7 @@ def test_values_past_the_limits_are_rejected() -> None:
 def test_qos_table() -> None:
     assert qos.qos_for(names.SCAN) == qos.SENSOR
     assert qos.qos_for(names.MAP) == qos.LATCHED
+    assert qos.qos_for("/scan") == qos.SENSOR and qos.qos_for("/map") == qos.LATCHED  # full names
     assert qos.qos_for(names.ODOM) == qos.DEFAULT == qos.QosSpec(True, False, 10)
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy, qos_profile_sensor_data
 
@@ -354,9 +355,10 @@ def test_a_ctrl_c_inside_a_compiled_call_is_a_stop_not_a_crash() -> None:
         "        s += (i % 7) * 1e-9\n"
         "    return np.zeros(3), s\n"
         "busy(10)\n"
-        "threading.Timer(0.05, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
+        "threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
         "try:\n"
-        "    busy(1_000_000_000)\n"  # about 1 s here: the signal comes mid-kernel
+        "    busy(3_000_000_000)\n"  # about 3 s here (0.75 s on a 4x faster machine): the
+        # signal comes mid-kernel even when this process starts the call late
         "except BaseException as exc:\n"
         "    print(type(exc).__name__, interrupted(exc), interrupted(SystemError('other')))\n"
     )

@@ -56,16 +56,17 @@ class Tap:
         self.echoes: list[int] = []
         self.groups: list[Any] = []
         self.stats: dict[str, Any] = {}
+        self.stats_log: list[dict[str, Any]] = []  # every loop_stats report, in order
         obs = graph.observer
         self._subs = [
             obs.create_subscription(Odometry, names.ODOM, self._on_odom, profile_for(names.ODOM)),
             obs.create_subscription(UInt8, names.CMD_MOVE, self._on_move, 10),
-            obs.create_subscription(Header, names.CMD_MOVE_STAMP,
-                                    lambda m: self.echoes.append(m.stamp.sec), 10),
+            obs.create_subscription(
+                Header, names.CMD_MOVE_STAMP, lambda m: self.echoes.append(m.stamp.sec), 10
+            ),
             obs.create_subscription(PointCloud2, names.GROUPS, self._on_groups, 10),
-            obs.create_subscription(String, "/sim_node/loop_stats",
-                                    lambda m: self.stats.update(json.loads(m.data)), 10),
-        ]  # fmt: skip
+            obs.create_subscription(String, "/sim_node/loop_stats", self._on_stats, 10),
+        ]
 
     def _on_odom(self, msg: Odometry) -> None:
         with contextlib.suppress(MessageError):  # the malformed-input test sends bad ones
@@ -75,6 +76,11 @@ class Tap:
     def _on_groups(self, msg: PointCloud2) -> None:
         with contextlib.suppress(MessageError):
             self.groups.append(groups_from_msg(msg))
+
+    def _on_stats(self, msg: String) -> None:
+        report = json.loads(msg.data)
+        self.stats.update(report)
+        self.stats_log.append(report)
 
     def _on_move(self, msg: UInt8) -> None:
         self.moves.append((time.monotonic(), int(msg.data)))
@@ -128,14 +134,14 @@ def test_installed_executable_runs_after_sourcing_setup() -> None:
         assert "starting: loading scenario env-1 (the first start after an install" in text
         assert re.search(r"world ready in \d+\.\d s \(", text), text
     finally:
-        codes = g.stop()
+        codes = g.stop(timeout_s=30.0)  # a loaded machine can take more than 5 s to stop
     assert codes["sim_node"] == 0
 
 
 def test_closed_loop_moves_the_robot_and_groups_match_steps(graph: RosGraph) -> None:
     tap = _loop(graph, **{"people.n_dynamic": 20})
     tap.wait(lambda: len(tap.odom) > 30 and tap.moved_since(0), 60, "the robot to move")
-    tap.wait(lambda: tap.stats.get("commanded", 0) > 10, 10, "commands to reach the sim")
+    tap.wait(lambda: tap.stats.get("commanded", 0) > 10, 60, "commands to reach the sim")
 
     # The groups of a step come from the grouping node, one hop behind the odom, and the
     # observer's groups subscription may match its publisher later than its odom one (a CI
@@ -156,12 +162,14 @@ def test_closed_loop_moves_the_robot_and_groups_match_steps(graph: RosGraph) -> 
 def test_stale_inputs_make_the_policy_publish_stay(graph: RosGraph) -> None:
     tap = _loop(graph)
     tap.wait(lambda: tap.stats.get("commanded", 0) > 5, 60, "the loop to run")
+    # The observer's own cmd_move subscription matches on its own time: wait for its moves.
+    tap.wait(lambda: len(tap.moves) > 0, 30, "the policy's moves to reach the observer")
     graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=True))
     tap.spin(1.0)  # longer than input_timeout_s = 0.5
     since = time.monotonic()
-    tap.spin(1.0)
+    tap.wait(lambda: sum(t > since for t, _ in tap.moves) >= 3, 30, "moves after the pause")
     late = [m for t, m in tap.moves if t > since]
-    assert len(late) >= 3 and set(late) == {STAY}
+    assert set(late) == {STAY}
     # The warning names what the policy waits for and how old the newest of each is (on a
     # loaded machine the groups may not have reached it yet: then it says so).
     stale = re.compile(
@@ -196,25 +204,50 @@ def test_killed_policy_sim_keeps_stepping_agent_stands_restart_moves(graph: RosG
     tap = _loop(graph)
     tap.wait(lambda: tap.moved_since(0), 60, "the robot to move")
     graph.stop_node("policy_node", signal.SIGKILL)
-    tap.spin(0.5)  # commands in flight land
+    # Commands in flight land: wait until two of the sim's 1 Hz reports after the kill count
+    # the same commands (a fixed pause could end before a starved sim applied the last one).
+    n_reports = len(tap.stats_log)
+
+    def commands_settled() -> bool:
+        after = [r.get("commanded") for r in tap.stats_log[n_reports:]]
+        return len(after) >= 2 and after[-1] == after[-2]
+
+    tap.wait(commands_settled, 30, "the sim's command count to settle after the kill")
     k = len(tap.odom)
     tap.wait(lambda: len(tap.odom) - k >= 10, 20, "the sim to keep stepping without a policy")
     assert not tap.moved_since(k), "with no commands the agent stays"
     graph.start_node(policy_node(policy="greedy", input_timeout_s=0.5))
-    graph.wait_connected(STARTUP_S, nodes=["policy_node"])
+    # The killed node's endpoints stay in the graph until its lease ends, so waiting for the
+    # graph to connect says nothing about the new one: the wait for the move covers its start.
     k = len(tap.odom)
-    tap.wait(lambda: tap.moved_since(k), 60, "the robot to move with the new policy")
+    tap.wait(lambda: tap.moved_since(k), STARTUP_S, "the robot to move with the new policy")
 
 
 def test_killed_grouping_policy_falls_back_then_recovers(graph: RosGraph) -> None:
     tap = _loop(graph, **{"people.n_dynamic": 20})
     tap.wait(lambda: len(tap.echoes) > 10, 60, "the loop to run")
+
+    def deciding_with_groups() -> bool:
+        """The policy's last fallback (at start-up it falls back when it comes up before the
+        grouping node's first groups) is followed by groups coming back."""
+        text = graph.log_text("policy_node")
+        last = text.rfind("individuals")
+        return last < 0 or text.find("groups are back", last) > 0
+
+    tap.wait(deciding_with_groups, 60, "the policy to decide with groups")
+    # Only what the policy logs after the kill counts.
+    seen = len(graph.log_text("policy_node"))
     graph.stop_node("grouping_node", signal.SIGKILL)
-    tap.wait(lambda: "individuals" in graph.log_text("policy_node"), 30, "the fallback")
+
+    def logged(needle: str) -> bool:
+        return needle in graph.log_text("policy_node")[seen:]
+
+    tap.wait(lambda: logged("individuals"), 30, "the fallback")
     n = len(tap.echoes)
     tap.wait(lambda: len(tap.echoes) > n + 10, 30, "decisions without groups")
+    seen = len(graph.log_text("policy_node"))
     graph.start_node(grouping_node())
-    tap.wait(lambda: "groups are back" in graph.log_text("policy_node"), 60, "groups again")
+    tap.wait(lambda: logged("groups are back"), STARTUP_S, "groups again")
 
 
 def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None:
@@ -227,15 +260,20 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
     pub_groups = obs.create_publisher(PointCloud2, names.GROUPS, profile_for(names.GROUPS))
     pub_move = obs.create_publisher(UInt8, names.CMD_MOVE, profile_for(names.CMD_MOVE))
     pub_map = obs.create_publisher(OccupancyGrid, "/bad/map", profile_for(names.MAP))
-    pubs = (pub_scan, pub_odom, pub_obst, pub_groups, pub_move)
 
-    def matched() -> bool:
-        """Each publisher is matched to every subscription the graph shows on its topic (all
-        of them have the topic's QoS, so all are compatible)."""
-        subs = obs.get_subscriptions_info_by_topic
-        return all(0 < len(subs(p.topic_name)) <= p.get_subscription_count() for p in pubs)
+    def publish_until(pub: Any, msg: Any, *logged: tuple[str, str]) -> None:
+        """Publish ``msg`` until each (node, text) is in the node's log: a node's own end of
+        the match with a new publisher comes on its own time (the publisher's count shows
+        only this end), and what is sent before it is lost (the scan is best effort)."""
 
-    tap.wait(matched, 30, "the test publishers to match the nodes' subscriptions")
+        def done() -> bool:
+            if all(text in graph.log_text(node) for node, text in logged):
+                return True
+            pub.publish(msg)
+            return False
+
+        tap.wait(done, 60, f"{', '.join(f'{n} to log {t!r}' for n, t in logged)}")
+
     nan_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)
     nan_scan.ranges[3] = math.nan
     empty_scan = scan_to_msg(np.full(360, 2.0), 8.0, 10**12)
@@ -260,6 +298,24 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
     (group,) = tracker.update(np.array([[1.0, 1.0], [1.5, 1.2]]), None, np.zeros(2), 0.0)
     huge_ids = groups_to_msg([replace(group, members=(1, 2**31 - 1))], 10**12,
                              lambda g: np.ones((2, 2)))  # fmt: skip
+    # Each node's warnings are throttled per kind of input (one per 2 s), so the first bad
+    # message of a kind is the one it prints: one at a time, until it is seen.
+    publish_until(pub_scan, nan_scan, ("policy_node", "1 of 360 ranges are NaN"))
+    publish_until(
+        pub_odom,
+        bad_odom,
+        ("policy_node", "ignored odom: "),
+        ("grouping_node", "ignored: odom: position (nan, 1.0) is not finite"),
+    )
+    publish_until(
+        pub_obst,
+        empty_cloud,
+        ("policy_node", "ignored obstacles: "),
+        ("grouping_node", "ignored: obstacles: missing fields"),
+    )
+    publish_until(pub_groups, empty_cloud, ("policy_node", "ignored groups: "))
+    publish_until(pub_move, UInt8(data=42), ("sim_node", "0..8, got 42"))  # fmt: skip
+    # Every node has now matched these publishers: the rest, and all of it again, arrive.
     for _ in range(3):
         for pub, msg in ((pub_scan, nan_scan), (pub_scan, empty_scan), (pub_scan, wrong_frame),
                          (pub_odom, bad_odom), (pub_odom, wrong_odom), (pub_obst, empty_cloud),
@@ -275,26 +331,23 @@ def test_malformed_input_is_rejected_and_nobody_crashes(graph: RosGraph) -> None
     tap.wait(lambda: len(tap.echoes) > n + 10, 30, "the loop to go on after bad input")
     graph.check_alive()
     logs = {n: graph.log_text(n) for n in ("sim_node", "grouping_node", "policy_node")}
-    # one warning per kind of input per 2 s (the later ones are counted, not printed)
-    for kind in ("scan", "odom", "obstacles", "groups"):
-        assert f"ignored {kind}: " in logs["policy_node"], kind
-    assert "1 of 360 ranges are NaN" in logs["policy_node"]
-    assert "ignored: obstacles: missing fields" in logs["grouping_node"]
-    assert "ignored: odom: position (nan, 1.0) is not finite" in logs["grouping_node"]
-    assert "0..8, got 42" in logs["sim_node"]
     assert all("Traceback" not in text for text in logs.values())
 
 
 def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
-    graph.start_node(sim_node(rate_hz=20.0, seed=7))  # no policy: the robot stays (STAY)
-    graph.wait_connected(STARTUP_S)
-    tap = Tap(graph)
     records: list[dict[str, Any]] = []
-    with graph.subscription(String, names.EPISODE, lambda m: records.append(json.loads(m.data))):
-        tap.wait(lambda: len(tap.odom) > 5, 60, "steps")
+    # The record is sent once: the subscription exists before the sim, and has matched its
+    # publisher before the reset (a later match would miss it for good).
+    with graph.subscription(
+        String, names.EPISODE, lambda m: records.append(json.loads(m.data))
+    ) as sub:
+        graph.start_node(sim_node(rate_hz=20.0, seed=7))  # no policy: the robot stays (STAY)
+        graph.wait_connected(STARTUP_S)
+        tap = Tap(graph)
+        tap.wait(lambda: sub.get_publisher_count() > 0 and len(tap.odom) > 5, 60, "steps")
         reply = graph.call(Trigger, "/sim_node/reset", Trigger.Request())
         assert reply.success and reply.message == "episode 1, seed 8"
-        tap.wait(lambda: records, 10, "the reset record")
+        tap.wait(lambda: records, 30, "the reset record")
     assert records[0]["outcome"] == "reset" and records[0]["seed"] == 7
     assert records[0]["steps"] >= 5 and records[0]["metrics"]["success_pct"] == 0.0
     assert not tap.moved_since(0)
@@ -316,6 +369,38 @@ def test_reset_after_an_ended_episode_reports_it_once(graph: RosGraph) -> None:
         assert reply.success
         tap.spin(1.0)
     assert [r["outcome"] for r in records] == ["timeout"], records
+
+
+def test_the_sim_reports_its_end_of_each_match(graph: RosGraph) -> None:
+    """loop_stats counts the subscriptions each sim publisher has matched; the wait for them
+    counts only subscriptions the publisher can serve (a reliable scan subscription never
+    matches the best-effort scan, and must not hold the wait up)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    graph.start_node(sim_node(autostart=False))
+    graph.wait_connected(STARTUP_S)
+    obs = graph.observer
+    me = obs.get_name()
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    subs = [
+        obs.create_subscription(LaserScan, names.SCAN, lambda m: None, profile_for(names.SCAN)),
+        obs.create_subscription(LaserScan, names.SCAN, lambda m: None, reliable),  # no match
+        obs.create_subscription(Odometry, names.ODOM, lambda m: None, profile_for(names.ODOM)),
+    ]
+    try:
+        assert graph.wait_sim_matched({names.SCAN: [me], names.ODOM: [me]}, timeout_s=60.0)
+        reports: list[dict[str, Any]] = []
+        with graph.subscription(
+            String, "/sim_node/loop_stats", lambda m: reports.append(json.loads(m.data))
+        ):
+            graph.wait_for(lambda: reports, 30, "a loop_stats report")
+        assert reports[-1]["subscribers"]["/scan"] >= 1
+        assert reports[-1]["subscribers"]["/odom"] >= 1
+        # A node that is not there is waited for until the timeout: False, not an error.
+        assert not graph.wait_sim_matched({names.ODOM: ["nobody"]}, timeout_s=1.0)
+    finally:
+        for sub in subs:
+            obs.destroy_subscription(sub)
 
 
 def test_log_text_reads_a_restarted_nodes_runs_in_order(tmp_path: Any) -> None:

@@ -143,7 +143,7 @@ def test_a_change_the_next_episode_cannot_use_is_set_back() -> None:
         assert _get(g, "sim_node", "agent.min_start_goal_m").double_value == 12.0
         g.check_alive()
     finally:
-        codes = g.stop()
+        codes = g.stop(timeout_s=30.0)  # a loaded machine can take more than 5 s to stop
     assert codes["sim_node"] == 0
 
 
@@ -302,6 +302,7 @@ def test_the_observation_parameters_default_to_the_models() -> None:
     g = RosGraph([policy_node(policy="ppo", model_path=str(MOVES_MODEL))])
     try:
         g.start()
+        g.wait_connected(90.0)  # the model loads (torch imported) before the node spins
         assert _get(g, "policy_node", "observation.move_features").bool_value is True
         assert _get(g, "policy_node", "observation.k_people").integer_value == 8
         g.check_alive()

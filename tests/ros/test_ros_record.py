@@ -449,17 +449,17 @@ def test_record_command_records_a_graph_that_starts_later(tmp_path: Path) -> Non
             ) as s2,
         ):
             graph.wait_for(
-                lambda: (
-                    all(
-                        graph.has_endpoint("sango_recorder", t, "sub")
-                        for t in ("/scan", "/odom", "/episode", "/clock")
-                    )
-                    and s1.get_publisher_count() > 0
-                    and s2.get_publisher_count() > 0
-                ),
+                lambda: s1.get_publisher_count() > 0 and s2.get_publisher_count() > 0,
                 60.0,
-                "the subscriptions of sango record and of this test",
+                "this test's subscriptions",
             )
+            # The sim's own end of every match too: the first step then reaches the recorder
+            # and this test (the recorder's end alone is not enough for that).
+            me = graph.observer.get_name()
+            assert graph.wait_sim_matched({
+                "/scan": ["sango_recorder"], "/odom": ["sango_recorder", me],
+                "/episode": ["sango_recorder"], "/clock": ["sango_recorder"],
+            })  # fmt: skip
             graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
             graph.wait_for(lambda: proc.poll() is not None, 120.0, "sango record to finish")
             graph.wait_for(lambda: '"episodes_done": 1' in (stats or [""])[-1], 10.0, "stats")

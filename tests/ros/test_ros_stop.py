@@ -93,7 +93,10 @@ def test_a_stop_while_the_nodes_spin_exits_0(sig: int) -> None:
     try:
         g.start()
         g.wait_connected(STARTUP_S)
-        codes = {name: g.stop_node(name, sig) for name in ("sim_node", "policy_node")}
+        # The exit codes are the point, not the time: a loaded machine can take over 5 s.
+        codes = {
+            name: g.stop_node(name, sig, timeout_s=30.0) for name in ("sim_node", "policy_node")
+        }
         logs = {name: g.log_text(name) for name in codes}
     finally:
         g.stop()

@@ -64,7 +64,9 @@ def test_topic_echo_prints_messages_and_latched_map(graph: RosGraph) -> None:
 
 
 def test_topic_hz_measures_the_step_rate(graph: RosGraph) -> None:
-    out = _topic(graph, "hz", "odom", "--duration-s", "3.2")
+    # 8 s: the CLI's subscription matches the sim's publisher on its own time (seconds on a
+    # loaded machine), and the duration counts from the subscription's creation.
+    out = _topic(graph, "hz", "odom", "--duration-s", "8")
     assert out.returncode == 0, out.stderr
     rates = [float(r) for r in re.findall(r"average rate: ([\d.]+)", out.stdout)]
     assert rates and 10.0 < rates[-1] < 30.0, out.stdout

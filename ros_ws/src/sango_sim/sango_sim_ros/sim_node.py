@@ -454,7 +454,16 @@ class SimNode(Node):
             "episode": self.episode,
             "episodes_done": self.episodes_done,
             "executor": self.executor_kind,
+            "subscribers": self._subscribers(),
         }
+
+    def _subscribers(self) -> dict[str, int]:
+        """How many subscriptions each of the sim's state and episode publishers has matched
+        (its own end of each match): a recorder or observer that must see the first step
+        waits until these reach what it sees on the graph (RosGraph.wait_sim_matched)."""
+        pubs = [self.pub_odom, self.pub_scan, self.pub_obstacles, self.pub_map, self.pub_goal,
+                self.pub_episode, self.pub_clock]  # fmt: skip
+        return {p.topic_name: p.get_subscription_count() for p in pubs if p is not None}
 
     def _publish_stats(self) -> None:
         self.pub_stats.publish(String(data=json.dumps(self.loop_stats())))

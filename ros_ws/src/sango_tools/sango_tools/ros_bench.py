@@ -63,36 +63,30 @@ def run_ros_bench(
     try:
         graph.start()
         graph.wait_connected(timeout_s=120.0)
-        with graph.subscription(String, f"{node}/loop_stats", on_stats):
-            for n in (WARMUP_CYCLES, cycles):
-                req = SetParameters.Request(
-                    parameters=[
-                        Parameter(
-                            name="pause_after_steps",
-                            value=ParameterValue(
-                                type=ParameterType.PARAMETER_INTEGER, integer_value=n
-                            ),
-                        )
-                    ]
-                )
-                if (
-                    not graph.call(SetParameters, f"{node}/set_parameters", req)
-                    .results[0]
-                    .successful
-                ):
-                    raise RuntimeError("sim_node refused pause_after_steps")
-                graph.call(SetBool, f"{node}/pause", SetBool.Request(data=False))  # clears stats
-                stats.clear()
+        for n in (WARMUP_CYCLES, cycles):
+            req = SetParameters.Request(
+                parameters=[
+                    Parameter(
+                        name="pause_after_steps",
+                        value=ParameterValue(
+                            type=ParameterType.PARAMETER_INTEGER, integer_value=n
+                        ),
+                    )
+                ]
+            )
+            if not graph.call(SetParameters, f"{node}/set_parameters", req).results[0].successful:
+                raise RuntimeError("sim_node refused pause_after_steps")
+            graph.call(SetBool, f"{node}/pause", SetBool.Request(data=False))  # clears stats
+            # A new subscription for each run: a report the sim sent before the unpause (the
+            # last run's, which could pass for this one's end) never reaches it.
+            stats.clear()
+            with graph.subscription(String, f"{node}/loop_stats", on_stats):
 
                 def done(n: int = n) -> bool:
                     return bool(stats.get("steps", 0) >= n and not stats["running"])
 
-                graph.wait_for(
-                    done,
-                    60.0 + 3.0 * n / rate_hz,
-                    f"{n} cycles",
-                )
-            result = dict(stats)
+                graph.wait_for(done, 60.0 + 3.0 * n / rate_hz, f"{n} cycles")
+                result = dict(stats)
     finally:
         graph.stop()
     return {

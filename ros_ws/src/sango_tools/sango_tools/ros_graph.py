@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import json
 import os
 import signal
 import subprocess
@@ -32,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from sango_msgs_py import names
+from sango_msgs_py.qos import QosSpec, qos_for
 
 _WS_ENV = os.environ.get("SANGO_ROS_WS")
 ROS_WS: Path | None = Path(_WS_ENV) if _WS_ENV else None
@@ -257,6 +259,7 @@ class RosGraph:
         self._ctx: Any = None
         self.observer: Any = None
         self._executor: Any = None
+        self._clients: dict[tuple[Any, str], Any] = {}  # the observer's, by (type, service)
 
     # ------------------------------------------------------------------ environment
     def env(self) -> dict[str, str]:
@@ -395,6 +398,9 @@ class RosGraph:
 
     def stop_observer(self) -> None:
         if self.observer is not None:
+            for client in self._clients.values():
+                self.observer.destroy_client(client)
+            self._clients = {}
             self._executor.remove_node(self.observer)
             self.observer.destroy_node()
             self._executor.shutdown(timeout_sec=1.0)
@@ -436,6 +442,46 @@ class RosGraph:
         )
         return any(i.node_name == node for i in get(full))
 
+    def wait_sim_matched(
+        self, subscribers: Mapping[str, Sequence[str]], timeout_s: float = 60.0
+    ) -> bool:
+        """Wait until the sim's publishers on each topic of ``subscribers`` have matched
+        every subscription the observer sees on it with a QoS they can serve, those of the
+        nodes it names among them. False after ``timeout_s``.
+
+        A subscription sees its publisher (``get_publisher_count``) on its own time, and the
+        publisher sees it on its own: a volatile message sent before the publisher's end has
+        matched never reaches it. The sim reports its end in ``~/loop_stats`` (1 Hz and on a
+        pause), so this takes up to a second or two; call it before the sim is unpaused."""
+        from std_msgs.msg import String
+
+        wanted = {(t if t.startswith("/") else "/" + t): list(n) for t, n in subscribers.items()}
+        last: dict[str, Any] = {}
+
+        def on_stats(msg: String) -> None:
+            last.clear()
+            last.update(json.loads(msg.data).get("subscribers", {}))
+
+        def matched() -> bool:
+            for topic, nodes in wanted.items():
+                if not all(self.has_endpoint(n, topic, "sub") for n in nodes):
+                    return False
+                subs = self.observer.get_subscriptions_info_by_topic(topic)
+                servable = sum(_servable(qos_for(topic), i.qos_profile) for i in subs)
+                if not last.get(topic, 0) >= servable > 0:
+                    return False
+            return True
+
+        stats = f"/{names.SIM_NODE}/{names.LOOP_STATS.removeprefix('~/')}"
+        with self.subscription(String, stats, on_stats):
+            deadline = time.monotonic() + timeout_s
+            while not matched():
+                self.check_alive()
+                if time.monotonic() > deadline:
+                    return False
+                self.spin_once(0.05)
+        return True
+
     def node_connected(self, name: str) -> bool:
         return all(self.has_endpoint(name, t, k) for t, k in NODE_ENDPOINTS.get(name, []))
 
@@ -448,16 +494,21 @@ class RosGraph:
 
         self.wait_for(connected, timeout_s, f"the graph to connect ({', '.join(wanted)})")
 
-    def call(self, srv_type: Any, service: str, request: Any, timeout_s: float = 10.0) -> Any:
-        """Call a service from the observer and return the response."""
-        client = self.observer.create_client(srv_type, service)
-        try:
-            self.wait_for(lambda: client.service_is_ready(), timeout_s, f"service {service}")
-            future = client.call_async(request)
-            self.wait_for(future.done, timeout_s, f"the reply of {service}")
-            return future.result()
-        finally:
-            self.observer.destroy_client(client)
+    def call(self, srv_type: Any, service: str, request: Any, timeout_s: float = 30.0) -> Any:
+        """Call a service from the observer and return the response.
+
+        One client per service is kept for the observer's life: ``service_is_ready`` shows
+        only the client's end of the match, and a server that has not yet matched a new
+        client's reply reader drops the reply, so only a service's first call is exposed to
+        that (a loaded machine can take seconds to match)."""
+        key = (srv_type, service)
+        client = self._clients.get(key)
+        if client is None:
+            client = self._clients[key] = self.observer.create_client(srv_type, service)
+        self.wait_for(lambda: client.service_is_ready(), timeout_s, f"service {service}")
+        future = client.call_async(request)
+        self.wait_for(future.done, timeout_s, f"the reply of {service}")
+        return future.result()
 
     @contextlib.contextmanager
     def subscription(
@@ -473,6 +524,17 @@ class RosGraph:
             yield sub
         finally:
             self.observer.destroy_subscription(sub)
+
+
+def _servable(pub: QosSpec, sub: Any) -> bool:
+    """Whether a publisher of QoS ``pub`` can serve a subscription of rclpy profile ``sub``
+    (a reliable subscription needs a reliable publisher, a transient-local one a
+    transient-local publisher; the rest of the profile is the same on every SANGO topic)."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    if sub.reliability == ReliabilityPolicy.RELIABLE and not pub.reliable:
+        return False
+    return not (sub.durability == DurabilityPolicy.TRANSIENT_LOCAL and not pub.transient_local)
 
 
 def _signal_group(proc: subprocess.Popen[bytes], sig: int) -> None:

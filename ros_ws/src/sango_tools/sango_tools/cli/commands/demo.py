@@ -27,6 +27,9 @@ COLUMNS = (
     ("path_efficiency", "path efficiency", "{:.2f}"),
 )
 RECORD_WAIT_S = 20.0
+SIM_MATCH_WAIT_S = 20.0
+"""How long the demo waits, before it unpauses the sim, for the sim's publishers to match
+the subscriptions of the run's records, frames and bag (RosGraph.wait_sim_matched)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -224,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
                     # still closes it (it was left open: an abort and an unreadable bag).
                     bag = _open_bag(args, graph, label, grouping)
                     _wait_bag_topics(bag, grouping)
-                _collect(graph, records, frames, args, timeout)
+                _collect(graph, records, frames, args, timeout, bag)
                 completed = True
         except (RosGraphError, RecordError) as exc:
             failed = exc
@@ -330,6 +333,7 @@ def _collect(
     frames: Frames | None,
     args: argparse.Namespace,
     timeout_s: float,
+    bag: Any = None,
 ) -> None:
     from std_msgs.msg import String
     from std_srvs.srv import SetBool
@@ -349,6 +353,21 @@ def _collect(
     with graph.subscription(String, names.EPISODE, on_episode):
         if frames is not None:
             frames.attach(graph)
+        # The first episode's records, frames and recorded steps are sent once: the sim's
+        # publishers must have matched their subscriptions (their own end) before it runs.
+        me = graph.observer.get_name()
+        subscribers: dict[str, list[str]] = {names.EPISODE: [me]}
+        for topic in (names.ODOM, names.OBSTACLES) if frames is not None else ():
+            subscribers[topic] = [me]
+        if bag is not None:
+            for topic in (names.ODOM, names.SCAN, names.OBSTACLES, names.CLOCK, names.EPISODE):
+                subscribers.setdefault(topic, []).append(bag.node_name)
+        if not graph.wait_sim_matched(subscribers, timeout_s=SIM_MATCH_WAIT_S):
+            print(
+                f"note: after {SIM_MATCH_WAIT_S:g} s the sim had not matched every "
+                f"subscription on {', '.join(subscribers)}: the first messages may not reach "
+                "them all"
+            )
         graph.call(SetBool, f"/{names.SIM_NODE}/pause", SetBool.Request(data=False))
         graph.wait_for(
             lambda: len(records) >= args.episodes, timeout_s, f"{args.episodes} episodes"

@@ -419,21 +419,34 @@ def test_the_learner_starts_episodes_ahead_while_a_helper_starts_one_inline() ->
     assert max(counts[11:21]) >= 1  # started ahead while it was up
 
 
-def test_a_waiting_helper_starts_episodes_ahead_while_the_learner_starts_one() -> None:
+def test_a_waiting_helper_starts_episodes_ahead_while_the_learner_starts_one(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
     """A helper waiting for a step starts its envs' next episodes ahead at once while the
     learner's flag says it is starting an episode inline, until every env has its episodes
     started ahead; with the flag down it waits PREPARE_AFTER_S first."""
-    import time
+    from types import SimpleNamespace
 
     from sango_policy import vec_env
+
+    # One fake clock for the helper's loop and the learner, 0.1 ms a reading: the order of
+    # "posted after 5 ms" and "PREPARE_AFTER_S = 15 ms" holds however the machine is loaded
+    # (on the real clock a stall of a few ms between two lines broke it).
+    now = [0.0]
+
+    def clock() -> float:
+        now[0] += 1e-4
+        return now[0]
+
+    monkeypatch.setattr(vec_env, "time", SimpleNamespace(perf_counter=clock))
 
     class Learner:  # the learner's side of a step channel, as a helper sees it
         def __init__(self, starting: int, post_after: float) -> None:
             self.learner_starting = np.array([starting], dtype=np.int64)
-            self.at = time.perf_counter() + post_after
+            self.at = now[0] + post_after
 
         def posted(self) -> bool:
-            return time.perf_counter() >= self.at
+            return clock() >= self.at
 
     class Pipe:
         def poll(self, timeout: float = 0.0) -> bool:
@@ -442,9 +455,10 @@ def test_a_waiting_helper_starts_episodes_ahead_while_the_learner_starts_one() -
     calls: list[float] = []
 
     def prepare() -> bool:
-        calls.append(time.perf_counter())
+        calls.append(now[0])
         return len(calls) < 3  # the third start fills every env's episodes ahead
 
+    assert vec_env.PREPARE_AFTER_S > 0.005
     chan = Learner(1, 0.005)
     assert vec_env._next_command(Pipe(), chan, prepare) == ("shared step", None)
     assert len(calls) == 3  # at once, then no more: nothing was left to start
@@ -599,9 +613,21 @@ def test_a_helper_starts_the_learners_episodes_while_it_updates_and_steps_the_sa
         ref.seed(3)
         sh.seed(3)
 
+        def waiting() -> bool:
+            """Some episode asked of the helper (and still wanted) has not arrived."""
+            arrived = {token for mail in sh._mail for _, token in mail.arrived()}
+            return any(
+                token not in arrived and not entry.dropped
+                for token, (entry, _) in sh._asked.items()
+            )
+
         def update(t: int) -> None:
             if t % pause_every == pause_every - 1:
                 time.sleep(0.12)  # longer than PREPARE_AFTER_S: the helper starts some
+                # ... and on a loaded machine, however long it takes it (up to 5 s).
+                deadline = time.monotonic() + 5.0
+                while waiting() and time.monotonic() < deadline:
+                    time.sleep(0.02)
 
         _step_alike(ref, sh, np.random.default_rng(2).integers(0, 9, (700, 2)), update)
         assert sh.started_elsewhere >= 8, sh.started_elsewhere

@@ -38,11 +38,14 @@ def test_a_stopped_run_keeps_a_checkpoint_and_resumes_with_its_recipe(tmp_path: 
     )  # fmt: skip
     try:
         deadline = time.monotonic() + 180
-        while time.monotonic() < deadline and proc.poll() is None:
+        while proc.poll() is None:
             csv_file = run / "episodes.csv"
             if csv_file.is_file() and len(csv_file.read_text().splitlines()) > 4:
                 break
+            if time.monotonic() > deadline:
+                pytest.fail("the run logged no episodes in 180 s")
             time.sleep(0.2)
+        assert proc.poll() is None, "the run ended before it could be stopped"
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:

@@ -65,9 +65,10 @@ def test_a_failure_before_ppo_leaves_no_process_behind(tmp_path, monkeypatch, fa
     owner = sango_policy.training if fails == "make_ppo" else sango_policy.pretrain
     monkeypatch.setattr(owner, fails, broken)
     cfg = _tiny(env_processes=2, bc_processes=2, bc_demo_steps=200)
+    before = set(multiprocessing.active_children())  # an earlier test's are not this one's
     with pytest.raises(RuntimeError, match=f"{fails} broke"):
         train(("cog-simple",), True, 128, 0, tmp_path / "r", cfg, progress=False)
-    assert multiprocessing.active_children() == []
+    assert set(multiprocessing.active_children()) <= before
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads Linux's /proc")

@@ -212,8 +212,8 @@ def test_trajectories_into_a_fifo_reach_its_reader(tmp_path: Path) -> None:
     try:
         r = subprocess.run([*SANGO, "eval", "--scenario", "cog-simple", "--episodes", "1",
                             "--policy", "greedy", "--trajectories", str(fifo)],
-                           capture_output=True, text=True, timeout=60)  # fmt: skip
-        got, _ = reader.communicate(timeout=10)
+                           capture_output=True, text=True, timeout=240)  # fmt: skip
+        got, _ = reader.communicate(timeout=30)
     finally:
         reader.kill()
     assert r.returncode == 0, r.stderr

@@ -200,15 +200,17 @@ class ParameterTable:
         for p in params:
             if p.name in self.specs:
                 self.values[p.name] = _coerce(self.specs[p.name], p.value)
+        if self._restoring:
+            return  # restore() sets the config it restores
         self.config = self.build(dict(self.values))
-        if self.on_change is not None and not self._restoring:
+        if self.on_change is not None:
             self.on_change(self.config, changed)
 
     def restore(self, node: Any, config: Any) -> list[str]:
         """Set the node's parameters back to ``config``'s values (a config the node went back
-        to, when the one a runtime change gave could not be used after all), without the
-        check or ``on_change``: what ``ros2 param get`` shows is then what the node runs
-        with. Returns the names set back."""
+        to, when the one a runtime change gave could not be used after all), all at once and
+        without the check or ``on_change``: what ``ros2 param get`` shows is then what the
+        node runs with. Returns the names set back; RuntimeError if rclpy refused them."""
         from rclpy.parameter import Parameter
 
         back = [
@@ -217,11 +219,16 @@ class ParameterTable:
             if self.values[name] != _get_path(config, name)
         ]
         if back:
+            # Atomically: one at a time, a half-restored set can be invalid (speed_min back
+            # above a changed speed_max), and rclpy would build and check each.
             self._restoring = True
             try:
-                node.set_parameters(back)
+                result = node.set_parameters_atomically(back)
             finally:
                 self._restoring = False
+            if not result.successful:
+                raise RuntimeError(f"parameters not set back: {result.reason}")
+        self.config = config
         return [p.name for p in back]
 
 

@@ -345,6 +345,8 @@ def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
         graph.wait_connected(STARTUP_S)
         tap = Tap(graph)
         tap.wait(lambda: sub.get_publisher_count() > 0 and len(tap.odom) > 5, 60, "steps")
+        # The publisher's end of the match is the one that decides delivery.
+        assert graph.wait_sim_matched({names.EPISODE: [graph.observer.get_name()]})
         reply = graph.call(Trigger, "/sim_node/reset", Trigger.Request())
         assert reply.success and reply.message == "episode 1, seed 8"
         tap.wait(lambda: records, 30, "the reset record")
@@ -394,8 +396,9 @@ def test_the_sim_reports_its_end_of_each_match(graph: RosGraph) -> None:
             String, "/sim_node/loop_stats", lambda m: reports.append(json.loads(m.data))
         ):
             graph.wait_for(lambda: reports, 30, "a loop_stats report")
-        assert reports[-1]["subscribers"]["/scan"] >= 1
-        assert reports[-1]["subscribers"]["/odom"] >= 1
+        # The sim's own counts: the reliable scan subscription is not among them.
+        assert reports[-1]["subscribers"]["/scan"] == 1
+        assert reports[-1]["subscribers"]["/odom"] == 1
         # A node that is not there is waited for until the timeout: False, not an error.
         assert not graph.wait_sim_matched({names.ODOM: ["nobody"]}, timeout_s=1.0)
     finally:

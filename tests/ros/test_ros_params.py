@@ -131,13 +131,25 @@ def test_a_change_the_next_episode_cannot_use_is_set_back() -> None:
         before = _get(g, "sim_node", "agent.min_start_goal_m").double_value  # env-1's: 8 m
         assert before < 17.0
         assert _set(g, "sim_node", agent__min_start_goal_m=17.0)[0].successful  # seed 1: fine
+        # Slower people, set in the one order that is valid at each step: set back one at a
+        # time, speed_min would be back above the new speed_max (a crash, said a review).
+        speeds = {
+            k: _get(g, "sim_node", f"people.{k}").double_value
+            for k in ("speed_min_mps", "speed_max_mps")
+        }
+        assert speeds["speed_min_mps"] > 0.4
+        assert _set(g, "sim_node", people__speed_min_mps=0.2)[0].successful
+        assert _set(g, "sim_node", people__speed_max_mps=0.4)[0].successful
         assert _set(g, "sim_node", seed=3)[0].successful
         reply = g.call(Trigger, "/sim_node/reset", Trigger.Request())
         assert reply.success, reply.message
         assert "seed 3" in reply.message
         assert _get(g, "sim_node", "agent.min_start_goal_m").double_value == before
+        for k, v in speeds.items():
+            assert _get(g, "sim_node", f"people.{k}").double_value == v
         text = g.log_text("sim_node")
-        assert "it starts with the previous ones, and agent.min_start_goal_m is set back" in text
+        assert "it starts with the previous ones" in text
+        assert "parameters set back: " in text and "people.speed_min_mps" in text
         # The next change is checked and applied as usual.
         assert _set(g, "sim_node", agent__min_start_goal_m=12.0)[0].successful
         assert _get(g, "sim_node", "agent.min_start_goal_m").double_value == 12.0

@@ -132,6 +132,8 @@ class SimNode(Node):
         self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
         self.clock_ns = 0
         self.need_reset = False
+        self.paused_at: float | None = None  # monotonic time the sim last paused
+        self._running = False
         self.running = self.cfg.autostart
         self.state_published = False  # the current step's state is out; a command may come
         self.fresh_move: int | None = None
@@ -231,12 +233,16 @@ class SimNode(Node):
                 self.dt_ns = round(self.sim_cfg.dt_s * NS_PER_S)
                 started = True
             except SimError as exc:  # checked with the seed that was next when it was set
-                back = self.sim_params.restore(self, self.sim_cfg)
                 log.error(
                     f"the parameters set during the last episode cannot start episode seed "
-                    f"{self.next_seed} ({exc}); it starts with the previous ones, and "
-                    f"{', '.join(back)} {'is' if len(back) == 1 else 'are'} set back"
+                    f"{self.next_seed} ({exc}); it starts with the previous ones"
                 )
+                try:
+                    back = self.sim_params.restore(self, self.sim_cfg)
+                    if back:
+                        log.error(f"parameters set back: {', '.join(back)}")
+                except RuntimeError as err:  # the node runs on; its parameters say otherwise
+                    log.error(str(err))
         if not started:
             for _ in range(START_TRIES):
                 try:
@@ -420,6 +426,19 @@ class SimNode(Node):
         response.message = "paused" if request.data else "running"
         return response
 
+    @property
+    def running(self) -> bool:
+        """Whether the sim steps; a pause stops its statistics' clock too (loop_stats)."""
+        return self._running
+
+    @running.setter
+    def running(self, value: bool) -> None:
+        if self._running and not value:
+            self.paused_at = time.monotonic()
+        elif value:
+            self.paused_at = None
+        self._running = value
+
     # ------------------------------------------------------------------ statistics
     def _reset_stats(self) -> None:
         self.stat_steps = 0
@@ -435,7 +454,10 @@ class SimNode(Node):
 
     def loop_stats(self) -> dict[str, Any]:
         lat = np.asarray(self.latencies_ms)
-        wall = max(1e-9, time.monotonic() - self.stats_since)
+        # Paused, the rates are those of the run up to the pause: every report after it says
+        # the same (a reader may see only a later one).
+        until = self.paused_at if self.paused_at is not None else time.monotonic()
+        wall = max(1e-9, until - self.stats_since)
         return {
             "steps": self.stat_steps,
             "missed": self.stat_missed,

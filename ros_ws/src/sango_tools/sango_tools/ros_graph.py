@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 from sango_msgs_py import names
-from sango_msgs_py.qos import QosSpec, qos_for
 
 _WS_ENV = os.environ.get("SANGO_ROS_WS")
 ROS_WS: Path | None = Path(_WS_ENV) if _WS_ENV else None
@@ -446,8 +445,8 @@ class RosGraph:
         self, subscribers: Mapping[str, Sequence[str]], timeout_s: float = 60.0
     ) -> bool:
         """Wait until the sim's publishers on each topic of ``subscribers`` have matched
-        every subscription the observer sees on it with a QoS they can serve, those of the
-        nodes it names among them. False after ``timeout_s``.
+        every subscription the observer sees on it of their type and with a QoS they can
+        serve, those of the nodes it names among them. False after ``timeout_s``.
 
         A subscription sees its publisher (``get_publisher_count``) on its own time, and the
         publisher sees it on its own: a volatile message sent before the publisher's end has
@@ -466,8 +465,18 @@ class RosGraph:
             for topic, nodes in wanted.items():
                 if not all(self.has_endpoint(n, topic, "sub") for n in nodes):
                     return False
-                subs = self.observer.get_subscriptions_info_by_topic(topic)
-                servable = sum(_servable(qos_for(topic), i.qos_profile) for i in subs)
+                pubs = [
+                    i
+                    for i in self.observer.get_publishers_info_by_topic(topic)
+                    if i.node_name == names.SIM_NODE
+                ]
+                if not pubs:
+                    return False
+                pub = pubs[0]
+                servable = sum(
+                    i.topic_type == pub.topic_type and _servable(pub.qos_profile, i.qos_profile)
+                    for i in self.observer.get_subscriptions_info_by_topic(topic)
+                )
                 if not last.get(topic, 0) >= servable > 0:
                     return False
             return True
@@ -526,15 +535,18 @@ class RosGraph:
             self.observer.destroy_subscription(sub)
 
 
-def _servable(pub: QosSpec, sub: Any) -> bool:
-    """Whether a publisher of QoS ``pub`` can serve a subscription of rclpy profile ``sub``
-    (a reliable subscription needs a reliable publisher, a transient-local one a
-    transient-local publisher; the rest of the profile is the same on every SANGO topic)."""
+def _servable(pub: Any, sub: Any) -> bool:
+    """Whether a publisher of rclpy QoS profile ``pub`` can serve a subscription of profile
+    ``sub``: a reliable subscription needs a reliable publisher, a transient-local one a
+    transient-local publisher (the sim sets no deadline or liveliness, the other policies
+    that can refuse a match)."""
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
-    if sub.reliability == ReliabilityPolicy.RELIABLE and not pub.reliable:
+    if sub.reliability == ReliabilityPolicy.RELIABLE and pub.reliability != sub.reliability:
         return False
-    return not (sub.durability == DurabilityPolicy.TRANSIENT_LOCAL and not pub.transient_local)
+    return not (
+        sub.durability == DurabilityPolicy.TRANSIENT_LOCAL and pub.durability != sub.durability
+    )
 
 
 def _signal_group(proc: subprocess.Popen[bytes], sig: int) -> None:

@@ -361,7 +361,8 @@ def _collect(
             subscribers[topic] = [me]
         if bag is not None:
             for topic in (names.ODOM, names.SCAN, names.OBSTACLES, names.CLOCK, names.EPISODE):
-                subscribers.setdefault(topic, []).append(bag.node_name)
+                if bag.recording(topic):  # the rest were named in a note already
+                    subscribers.setdefault(topic, []).append(bag.node_name)
         if not graph.wait_sim_matched(subscribers, timeout_s=SIM_MATCH_WAIT_S):
             print(
                 f"note: after {SIM_MATCH_WAIT_S:g} s the sim had not matched every "

@@ -72,7 +72,8 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
     ``terminated`` when the goal is reached, or at contact with a person when the reward's
     ``contact_ends`` is set (training only: evaluation runs the paper's protocol through
     :class:`SangoWorld`, where collisions are counted and never end an episode);
-    ``truncated`` at the scenario horizon ``tau``.
+    ``truncated`` at the scenario horizon ``tau``. After either, ``step`` raises
+    ``gymnasium.error.ResetNeeded`` until the next ``reset`` (it used to go on stepping).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 8}
@@ -112,6 +113,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         self._prepared: deque[tuple[int, SangoWorld] | Exception | StartElsewhere] = deque()
         self._elsewhere: dict[int, Simulator] = {}  # per scenario, the one start_here uses
         self.sent_starts = 0
+        self._ended = False  # the running episode ended: step refuses until a reset
         """Episodes whose simulator another process started and this env loaded."""
         self.observation_space = observation_space(wcfg.observation, grouping)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
@@ -141,6 +143,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
             raise started
         k, world = started
         self._k, self.world = k, world
+        self._ended = False
         return {"scenario": self.scenario_names[k]}
 
     def _start(self, spare: bool) -> tuple[int, SangoWorld]:
@@ -291,6 +294,10 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
 
     def advance(self, action: Any) -> tuple[float, bool, bool, dict[str, Any]]:
         """:meth:`step` without the observation: (reward, terminated, truncated, info)."""
+        if self._ended:  # it went on: another step, and another timeout penalty each time
+            raise gym.error.ResetNeeded(
+                "SangoEnv.step after the episode ended (terminated or truncated): call reset()"
+            )
         a = int(action)
         if a != action:  # 2.7 was taken as move 2
             raise ValueError(f"action must be an int in 0..8, got {action!r}")
@@ -305,6 +312,7 @@ class SangoEnv(gym.Env[dict[str, Any], np.int64]):
         contact_end = self.world.cfg.reward.contact_ends and info.collision == "dynamic"
         terminated = info.reached_goal or contact_end
         truncated = info.timeout and not terminated
+        self._ended = bool(terminated or truncated)
         if terminated or truncated:
             out["episode_metrics"] = {
                 "discomfort": stats.discomfort,

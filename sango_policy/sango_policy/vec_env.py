@@ -720,6 +720,7 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     ) -> list:
         """Send ``cmd`` to the shards holding ``targets`` (:meth:`_targets`; all envs by
         default), do the local shard's part meanwhile; the shards' results, in shard order."""
+        self._check_open()
         jobs = [
             (k, make(self._shards[k], [j for _, j in t]))
             for k, t in enumerate(targets or self._targets(None))
@@ -771,7 +772,12 @@ class ShardedVecEnv(VecEnv):  # type: ignore[misc]
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
+    def _check_open(self) -> None:
+        if self._closed:  # its helpers are gone: "a helper process died" said otherwise
+            raise WorkerError("ShardedVecEnv: used after close()")
+
     def step_wait(self) -> Any:
+        self._check_open()
         res = self._step_shared() if any(self._channels) else None
         if res is None:
             res = self._run("step", lambda sl, _: self._actions[sl.start : sl.stop])

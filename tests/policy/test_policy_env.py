@@ -145,6 +145,19 @@ def test_people_velocities_are_relative_to_the_robot() -> None:
     np.testing.assert_allclose(rel["motion"], expected)
 
 
+def test_a_step_after_the_episode_ended_is_refused_until_a_reset() -> None:
+    """After a timeout the env went on stepping, with another timeout penalty each step."""
+    env = SangoEnv(scenario="cog-simple", sim_overrides={"tau": 5})
+    env.reset(seed=0)
+    for _ in range(5):
+        *_, terminated, truncated, _ = env.step(8)  # STAY: the episode times out
+    assert truncated and not terminated
+    with pytest.raises(gym.error.ResetNeeded, match="call reset"):
+        env.step(8)
+    env.reset(seed=1)
+    env.step(8)  # a new episode steps
+
+
 def test_a_fractional_action_is_refused_not_truncated() -> None:
     """step(2.7) was taken as move 2 (int() truncates); integers of any type still step."""
     env = SangoEnv(scenario="cog-simple")

@@ -165,3 +165,14 @@ def test_a_dead_helper_is_a_worker_error_and_close_still_works() -> None:
         sh.step(np.zeros(3, int))
     sh.close()
     assert not any(p.is_alive() for p in sh._procs)
+
+
+def test_a_closed_vec_env_says_it_is_closed() -> None:
+    """Used after close(), it said "an env helper process died"."""
+    sh = ShardedVecEnv([_Explodes, _Explodes], 2)
+    sh.reset()
+    sh.close()
+    for use in (lambda: sh.step(np.zeros(2, int)), sh.reset, lambda: sh.get_attr("spec")):
+        with pytest.raises(WorkerError, match=r"used after close\(\)"):
+            use()
+    sh.close()  # a second close is harmless

@@ -33,6 +33,8 @@ LOOP_STATS = "~/loop_stats"
 SIM_NODE = "sim_node"
 GROUPING_NODE = "grouping_node"
 POLICY_NODE = "policy_node"
+SIM_LOOP_STATS = f"/{SIM_NODE}/{LOOP_STATS.removeprefix('~/')}"
+"""The sim node's ``LOOP_STATS`` by its full name (``/sim_node/loop_stats``)."""
 
 # Frames.
 MAP_FRAME = "map"

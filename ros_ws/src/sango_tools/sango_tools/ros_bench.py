@@ -80,7 +80,7 @@ def run_ros_bench(
             # A new subscription for each run: a report the sim sent before the unpause (the
             # last run's, which could pass for this one's end) never reaches it.
             stats.clear()
-            with graph.subscription(String, f"{node}/loop_stats", on_stats):
+            with graph.subscription(String, names.SIM_LOOP_STATS, on_stats):
 
                 def done(n: int = n) -> bool:
                     return bool(stats.get("steps", 0) >= n and not stats["running"])

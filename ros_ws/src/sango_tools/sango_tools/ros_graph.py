@@ -413,15 +413,21 @@ class RosGraph:
         self, done: Callable[[], bool], timeout_s: float, what: str, check_alive: bool = True
     ) -> None:
         """Spin the observer until ``done()``; RosGraphError after ``timeout_s``."""
+        if not self._spin_until(done, timeout_s, check_alive):
+            raise RosGraphError(
+                f"timed out after {timeout_s:g} s waiting for {what}{self._last_words()}"
+            )
+
+    def _spin_until(self, done: Callable[[], bool], timeout_s: float, check_alive: bool) -> bool:
+        """Spin the observer until ``done()`` (True) or ``timeout_s`` (False)."""
         deadline = time.monotonic() + timeout_s
         while not done():
             if check_alive:
                 self.check_alive()
             if time.monotonic() > deadline:
-                raise RosGraphError(
-                    f"timed out after {timeout_s:g} s waiting for {what}{self._last_words()}"
-                )
+                return False
             self.spin_once(0.05)
+        return True
 
     def _last_words(self, lines: int = 3) -> str:
         """The last lines each started node wrote, for a timeout's message (what the nodes
@@ -481,15 +487,8 @@ class RosGraph:
                     return False
             return True
 
-        stats = f"/{names.SIM_NODE}/{names.LOOP_STATS.removeprefix('~/')}"
-        with self.subscription(String, stats, on_stats):
-            deadline = time.monotonic() + timeout_s
-            while not matched():
-                self.check_alive()
-                if time.monotonic() > deadline:
-                    return False
-                self.spin_once(0.05)
-        return True
+        with self.subscription(String, names.SIM_LOOP_STATS, on_stats):
+            return self._spin_until(matched, timeout_s, check_alive=True)
 
     def node_connected(self, name: str) -> bool:
         return all(self.has_endpoint(name, t, k) for t, k in NODE_ENDPOINTS.get(name, []))

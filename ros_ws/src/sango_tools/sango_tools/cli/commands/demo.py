@@ -310,7 +310,7 @@ def _wait_bag_topics(bag: Any, grouping: bool) -> None:
         names.CLOCK,
         names.CMD_MOVE,
         names.CMD_MOVE_STAMP,
-        f"/{names.SIM_NODE}/{names.LOOP_STATS.removeprefix('~/')}",
+        names.SIM_LOOP_STATS,
     ]
     if grouping:
         wanted += [names.GROUPS, names.GROUP_MARKERS]

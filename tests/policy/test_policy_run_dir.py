@@ -109,6 +109,27 @@ def test_ctrl_c_inside_a_compiled_call_exits_130(monkeypatch: pytest.MonkeyPatch
     assert capsys.readouterr().err.strip() == "error: interrupted"
 
 
+def test_a_new_output_reads_the_umask_without_setting_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Setting the umask to read it back leaves it 0 for a moment, and a file another thread
+    creates then is world-writable: on Linux the mask is read from /proc instead."""
+    import os
+
+    from sango_tools.cli.outputs import write_text
+
+    mask = os.umask(0o027)
+    calls: list[int] = []
+    monkeypatch.setattr(os, "umask", lambda m: calls.append(m) or 0o027)
+    try:
+        write_text(tmp_path / "new.json", "{}\n")
+    finally:
+        monkeypatch.undo()
+        os.umask(mask)
+    assert calls == []
+    assert (tmp_path / "new.json").stat().st_mode & 0o777 == 0o640
+
+
 def test_outputs_append_to_streams_and_new_files_get_the_umask(tmp_path: Path) -> None:
     """/dev/stdout redirected to a file (``>> log``) was replaced by the JSON alone; a new
     --json file was made 0600 (mkstemp's mode)."""

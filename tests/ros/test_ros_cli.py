@@ -181,6 +181,41 @@ def test_bad_outputs_and_values_are_refused_before_any_work(tmp_path: Path) -> N
     assert sorted(p.name for p in tmp_path.rglob("*")) == before
 
 
+def test_no_output_overwrites_a_file_sango_ships(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Without ``--policy``, eval reads the shipped model; ``--json`` naming that model (or a
+    blueprint, through a symlink too) is refused before any work, and the file is kept. The
+    shipped files are copies here, so a regression cannot overwrite the checkout's."""
+    import shutil
+
+    import sango_policy.models
+    import sango_sim.worlds.blueprint as blueprints
+
+    models, prints = tmp_path / "models", tmp_path / "blueprints"
+    shutil.copytree(sango_policy.models.models_dir(), models)
+    shutil.copytree(blueprints.shipped_blueprint("world-1").parent, prints)
+    monkeypatch.setattr(sango_policy.models, "models_dir", lambda: models)
+    monkeypatch.setattr(blueprints, "shipped_blueprint", lambda name: prints / f"{name}.png")
+    model, blueprint = models / "mosang-eval-grouping.zip", prints / "world-2.png"
+    link, gif = tmp_path / "looks-new.json", tmp_path / "frames.gif"
+    link.symlink_to(model)
+    gif.symlink_to(blueprint)
+    ev = ("eval", "--scenario", "env-1", "--episodes", "1")
+    cases = [
+        ((*ev, "--json", str(model)), model),
+        ((*ev, "--json", str(link)), model),
+        ((*ev, "--trajectories", str(model)), model),
+        (("render", "--scenario", "env-2", "--policy", "greedy", "--out", str(gif)), blueprint),
+    ]
+    for argv, shipped in cases:
+        before = shipped.read_bytes()
+        assert main.main(list(argv)) == 2, argv
+        lines = _error_lines(capsys.readouterr().err)
+        assert len(lines) == 1 and "shipped" in lines[0] and argv[-1] in lines[0], lines
+        assert shipped.read_bytes() == before
+
+
 def test_an_output_file_check_leaves_files_as_they_were(tmp_path: Path) -> None:
     from sango_tools.cli.checks import output_file
 

@@ -25,6 +25,26 @@ def _same(a: str, b: str) -> bool:
         return Path(a).resolve() == Path(b).resolve()
 
 
+def _shipped(target: Path) -> str | None:
+    """What ``target`` is when it is a file SANGO ships and reads when no flag names another
+    (a model the policy falls back to, a blueprint a scenario is built from), else None.
+    The comparison with ``--policy`` and the other inputs cannot see these: their flags are
+    not given then."""
+    from sango_policy.models import models_dir
+    from sango_sim.worlds.blueprint import shipped_blueprint
+
+    if not target.is_file():
+        return None
+    shipped = (
+        (models_dir(), "a shipped model"),
+        (shipped_blueprint("world-1").parent, "a shipped blueprint"),
+    )
+    for folder, what in shipped:
+        if target.parent == folder.resolve():
+            return what
+    return None
+
+
 def output_file(
     path: str | None, flag: str, args: Any = None, written: tuple[str, ...] = ()
 ) -> None:
@@ -33,7 +53,9 @@ def output_file(
     or for special file systems). An existing file is left as it is; a new one is removed
     again. With the command's ``args``, it is also none of the files the command reads
     (``--policy``, ``--config``, ...) and none of its other outputs (``written`` names flags
-    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``). What is written in
+    of ``_INPUTS`` the command writes instead, such as demo's ``--bag``). It is never one of
+    the files SANGO ships (the models, the blueprints), which commands read when no flag
+    names their input. What is written in
     place (``outputs.is_special``: a FIFO, ``/dev/stdout``) is only checked for write
     permission: opening a FIFO here would end its reader's input."""
     if not path:
@@ -60,6 +82,12 @@ def output_file(
     if not parent.is_dir():
         raise UsageError(f"{flag} {path}: directory {parent} does not exist")
     target = p.resolve()  # what a write would open (a symlink's target, dangling or not)
+    shipped = _shipped(target)
+    if shipped:
+        raise UsageError(
+            f"{flag} {path}: is {shipped}, which commands read when no flag names another; "
+            "write elsewhere"
+        )
     existed = target.exists()
     try:
         with target.open("a" if existed else "x"):

@@ -32,7 +32,17 @@ def is_special(path: str | Path) -> bool:
 
 
 def _umask() -> int:
-    mask = os.umask(0)
+    """The process's umask, read without changing it where Linux shows it (``Umask:`` in
+    ``/proc/self/status``): setting it to read it back would leave it 0 for a moment, and a
+    file another thread creates meanwhile (a bag recorder's, a log) would get mode 0666."""
+    try:
+        with open("/proc/self/status", encoding="ascii", errors="replace") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0)  # no /proc: the only portable way, briefly 0
     os.umask(mask)
     return mask
 

@@ -139,6 +139,10 @@ def test_demo_ctrl_c_stops_everything_by_the_kill_deadline() -> None:
     # after that (the observer's shutdown, the interpreter's) is given 3 s on a loaded machine.
     assert took < ros_graph.STOP_TIMEOUT_S + 3.0, f"took {took:.1f} s"
     assert len(kids) == 3 and not [k for k in kids if _alive(k)]
+    # Within the bound is not enough: each node stopped on the SIGINT itself, none was killed
+    # at the deadline (the demo names those).
+    reader.thread.join(timeout=5)
+    assert not [line for line in reader.lines if "killed" in line], "".join(reader.lines)
 
 
 def test_demo_bad_usage_is_one_error_line() -> None:

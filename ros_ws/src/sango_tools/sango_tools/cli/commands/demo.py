@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -155,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     from sango_tools.cli.commands.record import sigterm_interrupts
     from sango_tools.cli.errors import UsageError
     from sango_tools.record import RecordError, check_out_dir
-    from sango_tools.ros_graph import RosGraph, RosGraphError, node_from_graph
+    from sango_tools.ros_graph import STOP_TIMEOUT_S, RosGraph, RosGraphError, node_from_graph
 
     if args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
@@ -240,6 +241,14 @@ def run(args: argparse.Namespace) -> int:
                     failed = failed or exc
     finally:
         codes = graph.stop()
+        # Said on every way out, Ctrl-C's too: a node that ignored SIGINT was killed, and a
+        # user (or a test) can tell that from a clean stop.
+        for name, code in codes.items():
+            if code == -signal.SIGKILL:
+                sys.stderr.write(
+                    f"sango demo: {name} did not stop within {STOP_TIMEOUT_S:g} s of SIGINT; "
+                    "killed\n"
+                )
     bad = {n: c for n, c in codes.items() if c not in (0, None)}
     for name, tail in graph.failures.items():
         sys.stderr.write(f"{name} exited with status {codes[name]}; its log ends:\n{tail}\n")

@@ -28,6 +28,9 @@ CLOCK = "/clock"
 RESET_SERVICE = "~/reset"
 PAUSE_SERVICE = "~/pause"
 LOOP_STATS = "~/loop_stats"
+MATCHED_SERVICE = "~/matched"
+"""std_srvs/Trigger on every node: its reply's message is JSON, topic -> how many subscriptions
+that node's publisher on it has matched (the publisher's own end of each match)."""
 
 # Default node names (the executables' names).
 SIM_NODE = "sim_node"

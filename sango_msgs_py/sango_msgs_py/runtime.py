@@ -79,6 +79,34 @@ class WarnThrottle:
         )
 
 
+def matched_counts(publishers: Sequence[Any]) -> dict[str, int]:
+    """Topic -> the subscriptions each rclpy publisher has matched, by its own count (None
+    entries, publishers a config left out, are skipped)."""
+    return {p.topic_name: p.get_subscription_count() for p in publishers if p is not None}
+
+
+def serve_matched(node: Any, publishers: Callable[[], Sequence[Any]]) -> None:
+    """Offer ``~/matched`` (names.MATCHED_SERVICE) on ``node``: :func:`matched_counts` of
+    ``publishers()`` as JSON in a Trigger reply.
+
+    DDS matches a publisher and a subscription at each end on its own time, and a volatile
+    message sent before the publisher's end has matched never arrives: a subscription's
+    ``get_publisher_count`` cannot tell. A recorder or observer that must get a node's first
+    message asks the node (RosGraph.wait_matched) before the graph starts stepping."""
+    import json
+
+    from std_srvs.srv import Trigger
+
+    from . import names
+
+    def on_call(request: Any, response: Any) -> Any:
+        response.success = True
+        response.message = json.dumps(matched_counts(publishers()), sort_keys=True)
+        return response
+
+    node.create_service(Trigger, names.MATCHED_SERVICE, on_call)
+
+
 class NodeStartError(Exception):
     """A node cannot start (invalid parameter, missing model); the message says why."""
 

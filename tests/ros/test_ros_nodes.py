@@ -346,7 +346,7 @@ def test_reset_service_starts_a_new_episode(graph: RosGraph) -> None:
         tap = Tap(graph)
         tap.wait(lambda: sub.get_publisher_count() > 0 and len(tap.odom) > 5, 60, "steps")
         # The publisher's end of the match is the one that decides delivery.
-        assert graph.wait_sim_matched({names.EPISODE: [graph.observer.get_name()]})
+        assert graph.wait_matched({names.EPISODE: [graph.observer.get_name()]})
         reply = graph.call(Trigger, "/sim_node/reset", Trigger.Request())
         assert reply.success and reply.message == "episode 1, seed 8"
         tap.wait(lambda: records, 30, "the reset record")
@@ -390,7 +390,7 @@ def test_the_sim_reports_its_end_of_each_match(graph: RosGraph) -> None:
         obs.create_subscription(Odometry, names.ODOM, lambda m: None, profile_for(names.ODOM)),
     ]
     try:
-        assert graph.wait_sim_matched({names.SCAN: [me], names.ODOM: [me]}, timeout_s=60.0)
+        assert graph.wait_matched({names.SCAN: [me], names.ODOM: [me]}, timeout_s=60.0)
         reports: list[dict[str, Any]] = []
         with graph.subscription(
             String, "/sim_node/loop_stats", lambda m: reports.append(json.loads(m.data))
@@ -400,7 +400,42 @@ def test_the_sim_reports_its_end_of_each_match(graph: RosGraph) -> None:
         assert reports[-1]["subscribers"]["/scan"] == 1
         assert reports[-1]["subscribers"]["/odom"] == 1
         # A node that is not there is waited for until the timeout: False, not an error.
-        assert not graph.wait_sim_matched({names.ODOM: ["nobody"]}, timeout_s=1.0)
+        assert not graph.wait_matched({names.ODOM: ["nobody"]}, timeout_s=1.0)
+    finally:
+        for sub in subs:
+            obs.destroy_subscription(sub)
+
+
+def test_every_node_reports_its_end_of_each_match(graph: RosGraph) -> None:
+    """The groups and the commands are published by the grouping and policy nodes: their own
+    ends of the matches come from their ``~/matched``, and the wait covers them too."""
+    graph.start_node(sim_node(autostart=False))
+    graph.start_node(grouping_node())
+    graph.start_node(policy_node(policy="greedy"))
+    graph.wait_connected(STARTUP_S)
+    obs = graph.observer
+    me = obs.get_name()
+    subs = [
+        obs.create_subscription(
+            PointCloud2, names.GROUPS, lambda m: None, profile_for(names.GROUPS)
+        ),
+        obs.create_subscription(
+            UInt8, names.CMD_MOVE, lambda m: None, profile_for(names.CMD_MOVE)
+        ),
+    ]
+    try:
+        assert graph.wait_matched({names.GROUPS: [me, names.POLICY_NODE], names.CMD_MOVE: [me]})
+        grouping = json.loads(
+            graph.call(Trigger, "/grouping_node/matched", Trigger.Request()).message
+        )
+        policy = json.loads(graph.call(Trigger, "/policy_node/matched", Trigger.Request()).message)
+        sim = json.loads(graph.call(Trigger, "/sim_node/matched", Trigger.Request()).message)
+        assert grouping["/groups"] == 2  # the policy node and this test
+        assert policy["/cmd_move"] == 2  # the sim and this test
+        assert sim["/odom"] >= 2 and "/groups" not in sim  # grouping and policy nodes
+        # A subscription no publisher can serve is not waited for; one of a node that is
+        # not there is, until the timeout: False, not an error.
+        assert not graph.wait_matched({names.GROUPS: ["nobody"]}, timeout_s=1.0)
     finally:
         for sub in subs:
             obs.destroy_subscription(sub)

@@ -456,7 +456,7 @@ def test_record_command_records_a_graph_that_starts_later(tmp_path: Path) -> Non
             # The sim's own end of every match too: the first step then reaches the recorder
             # and this test (the recorder's end alone is not enough for that).
             me = graph.observer.get_name()
-            assert graph.wait_sim_matched({
+            assert graph.wait_matched({
                 "/scan": ["sango_recorder"], "/odom": ["sango_recorder", me],
                 "/episode": ["sango_recorder"], "/clock": ["sango_recorder"],
             })  # fmt: skip

@@ -33,7 +33,13 @@ from sango_msgs_py.parameters import (
     specs_from_dataclass,
 )
 from sango_msgs_py.qos import profile_for
-from sango_msgs_py.runtime import NodeStartError, WarnThrottle, executor_param, run_node
+from sango_msgs_py.runtime import (
+    NodeStartError,
+    WarnThrottle,
+    executor_param,
+    run_node,
+    serve_matched,
+)
 from sango_msgs_py.stamps import NS_PER_S
 from sango_sim.params import param, validate_fields
 
@@ -115,6 +121,7 @@ class GroupingNode(Node):
         self.pub_markers = self.create_publisher(
             MarkerArray, names.GROUP_MARKERS, profile_for(names.GROUP_MARKERS)
         )
+        serve_matched(self, lambda: (self.pub_groups, self.pub_markers))
         self.create_subscription(
             PointCloud2, names.OBSTACLES, self._on_obstacles, profile_for(names.OBSTACLES)
         )

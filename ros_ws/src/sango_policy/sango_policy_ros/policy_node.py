@@ -41,7 +41,13 @@ from sango_msgs_py.parameters import (
     specs_from_dataclass,
 )
 from sango_msgs_py.qos import profile_for
-from sango_msgs_py.runtime import NodeStartError, WarnThrottle, executor_param, run_node
+from sango_msgs_py.runtime import (
+    NodeStartError,
+    WarnThrottle,
+    executor_param,
+    run_node,
+    serve_matched,
+)
 from sango_msgs_py.scan import ScanData, scan_from_msg
 from sango_policy.agents.greedy import greedy_move
 from sango_policy.errors import PolicyError
@@ -230,6 +236,7 @@ class PolicyNode(Node):
             if self.cfg.publish_cmd_vel
             else None
         )
+        serve_matched(self, lambda: (self.pub_move, self.pub_stamp, self.pub_vel))
         sub = self.create_subscription
         sub(OccupancyGrid, names.MAP, self._on_map, qos(names.MAP))
         sub(PoseStamped, names.GOAL_POSE, self._on_goal, qos(names.GOAL_POSE))

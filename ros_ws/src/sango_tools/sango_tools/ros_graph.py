@@ -447,48 +447,60 @@ class RosGraph:
         )
         return any(i.node_name == node for i in get(full))
 
-    def wait_sim_matched(
+    def wait_matched(
         self, subscribers: Mapping[str, Sequence[str]], timeout_s: float = 60.0
     ) -> bool:
-        """Wait until the sim's publishers on each topic of ``subscribers`` have matched
+        """Wait until the graph's publishers on each topic of ``subscribers`` have matched
         every subscription the observer sees on it of their type and with a QoS they can
         serve, those of the nodes it names among them. False after ``timeout_s``.
 
         A subscription sees its publisher (``get_publisher_count``) on its own time, and the
         publisher sees it on its own: a volatile message sent before the publisher's end has
-        matched never reaches it. The sim reports its end in ``~/loop_stats`` (1 Hz and on a
-        pause), so this takes up to a second or two; call it before the sim is unpaused."""
-        from std_msgs.msg import String
+        matched never reaches it. Each node reports its end on ``~/matched``
+        (runtime.serve_matched); call this before the graph steps (the sim unpaused)."""
+        from std_srvs.srv import Trigger
 
         wanted = {(t if t.startswith("/") else "/" + t): list(n) for t, n in subscribers.items()}
-        last: dict[str, Any] = {}
-
-        def on_stats(msg: String) -> None:
-            last.clear()
-            last.update(json.loads(msg.data).get("subscribers", {}))
+        ours = set(self.procs)
+        deadline = time.monotonic() + timeout_s
 
         def matched() -> bool:
+            replies: dict[str, dict[str, int]] = {}  # node -> its counts, one call each
             for topic, nodes in wanted.items():
                 if not all(self.has_endpoint(n, topic, "sub") for n in nodes):
                     return False
                 pubs = [
                     i
                     for i in self.observer.get_publishers_info_by_topic(topic)
-                    if i.node_name == names.SIM_NODE
+                    if i.node_name in ours
                 ]
                 if not pubs:
                     return False
-                pub = pubs[0]
-                servable = sum(
-                    i.topic_type == pub.topic_type and _servable(pub.qos_profile, i.qos_profile)
-                    for i in self.observer.get_subscriptions_info_by_topic(topic)
-                )
-                if not last.get(topic, 0) >= servable > 0:
-                    return False
+                subs = self.observer.get_subscriptions_info_by_topic(topic)
+                for pub in pubs:
+                    servable = sum(
+                        i.topic_type == pub.topic_type
+                        and _servable(pub.qos_profile, i.qos_profile)
+                        for i in subs
+                    )
+                    if pub.node_name not in replies:
+                        left = deadline - time.monotonic()
+                        if left <= 0:
+                            return False
+                        service = f"/{pub.node_name}/{names.MATCHED_SERVICE.removeprefix('~/')}"
+                        reply = self.call(Trigger, service, Trigger.Request(), timeout_s=left)
+                        replies[pub.node_name] = json.loads(reply.message)
+                    if not replies[pub.node_name].get(topic, 0) >= servable > 0:
+                        return False
             return True
 
-        with self.subscription(String, names.SIM_LOOP_STATS, on_stats):
+        try:
             return self._spin_until(matched, timeout_s, check_alive=True)
+        except RosGraphError:
+            self.check_alive()  # a node that died is an error, a reply too late is not
+            if time.monotonic() >= deadline:
+                return False
+            raise
 
     def node_connected(self, name: str) -> bool:
         return all(self.has_endpoint(name, t, k) for t, k in NODE_ENDPOINTS.get(name, []))

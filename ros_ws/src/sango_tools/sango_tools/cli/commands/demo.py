@@ -28,9 +28,9 @@ COLUMNS = (
     ("path_efficiency", "path efficiency", "{:.2f}"),
 )
 RECORD_WAIT_S = 20.0
-SIM_MATCH_WAIT_S = 20.0
-"""How long the demo waits, before it unpauses the sim, for the sim's publishers to match
-the subscriptions of the run's records, frames and bag (RosGraph.wait_sim_matched)."""
+MATCH_WAIT_S = 20.0
+"""How long the demo waits, before it unpauses the sim, for the nodes' publishers to match
+the subscriptions of the run's records, frames and bag (RosGraph.wait_matched)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -362,19 +362,24 @@ def _collect(
     with graph.subscription(String, names.EPISODE, on_episode):
         if frames is not None:
             frames.attach(graph)
-        # The first episode's records, frames and recorded steps are sent once: the sim's
-        # publishers must have matched their subscriptions (their own end) before it runs.
+        # The first episode's records, frames and recorded steps are sent once: each
+        # publisher (the sim's, the grouping node's, the policy node's) must have matched
+        # their subscriptions (its own end) before the sim runs.
         me = graph.observer.get_name()
         subscribers: dict[str, list[str]] = {names.EPISODE: [me]}
-        for topic in (names.ODOM, names.OBSTACLES) if frames is not None else ():
+        for topic in (names.ODOM, names.OBSTACLES, names.GROUPS) if frames is not None else ():
             subscribers[topic] = [me]
         if bag is not None:
-            for topic in (names.ODOM, names.SCAN, names.OBSTACLES, names.CLOCK, names.EPISODE):
+            volatile = (
+                *(names.ODOM, names.SCAN, names.OBSTACLES, names.CLOCK, names.EPISODE),
+                *(names.GROUPS, names.GROUP_MARKERS, names.CMD_MOVE, names.CMD_MOVE_STAMP),
+            )
+            for topic in volatile:
                 if bag.recording(topic):  # the rest were named in a note already
                     subscribers.setdefault(topic, []).append(bag.node_name)
-        if not graph.wait_sim_matched(subscribers, timeout_s=SIM_MATCH_WAIT_S):
+        if not graph.wait_matched(subscribers, timeout_s=MATCH_WAIT_S):
             print(
-                f"note: after {SIM_MATCH_WAIT_S:g} s the sim had not matched every "
+                f"note: after {MATCH_WAIT_S:g} s not every publisher had matched every "
                 f"subscription on {', '.join(subscribers)}: the first messages may not reach "
                 "them all"
             )

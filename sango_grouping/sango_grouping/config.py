@@ -16,16 +16,28 @@ class GroupingError(ValueError):
 
 @dataclass(frozen=True)
 class GroupingConfig:
-    """How people near the agent are grouped with DBSCAN and how long groups are remembered."""
+    """How people near the agent are grouped with DBSCAN and how long groups are remembered.
+
+    The ranges in the fields' metadata are what ROS parameter descriptors advertise (and
+    rclpy enforces); ``__post_init__`` checks the same for every other way a config is
+    built."""
 
     vicinity_m: float = param(
-        7.0, "only people within this distance of the agent are grouped (the paper: 6-8 m)"
+        7.0,
+        "only people within this distance of the agent are grouped (the paper: 6-8 m)",
+        low=0.0,
+        low_open=True,
     )
     eps_m: float = param(
-        1.5, "DBSCAN neighbourhood radius; conversational distance is about 1-1.5 m"
+        1.5,
+        "DBSCAN neighbourhood radius; conversational distance is about 1-1.5 m",
+        low=0.0,
+        low_open=True,
     )
     min_samples: int = param(
-        3, "a group core needs this many people within eps_m, the person itself included"
+        3,
+        "a group core needs this many people within eps_m, the person itself included",
+        low=1,
     )
     use_velocity: bool = param(
         False,
@@ -36,17 +48,23 @@ class GroupingConfig:
         1.0,
         "with use_velocity: 1 m/s of velocity difference counts like this many metres of "
         "separation",
+        low=0.0,
     )
     forget_after_s: float = param(
-        2.0, "a group not seen for longer than this (sim time) is removed from memory"
+        2.0,
+        "a group not seen for longer than this (sim time) is removed from memory",
+        low=0.0,
     )
     match_distance_m: float = param(
         1.5,
         "largest centroid distance for matching a cluster to a previous group when they "
         "share no member",
+        low=0.0,
     )
     backend: str = param(
-        "fast", "DBSCAN implementation: fast (numpy/scipy) or sklearn (the reference)"
+        "fast",
+        "DBSCAN implementation: fast (numpy/scipy) or sklearn (the reference)",
+        choices=BACKENDS,
     )
 
     def __post_init__(self) -> None:

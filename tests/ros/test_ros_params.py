@@ -68,6 +68,11 @@ def test_specs_follow_the_dataclasses() -> None:
     assert "env-1" in node["scenario"].descriptor().additional_constraints
     grouping = {s.name: s for s in specs_from_dataclass(GroupingConfig)}
     assert grouping["eps_m"].doc.startswith("DBSCAN neighbourhood radius")
+    # The grouping ranges the docs' table gives are advertised (and so enforced by rclpy).
+    eps = grouping["eps_m"].descriptor()
+    assert eps.floating_point_range[0].from_value == 0.0 and "> 0.0" in eps.additional_constraints
+    assert grouping["min_samples"].descriptor().integer_range[0].from_value == 1
+    assert "sklearn" in grouping["backend"].descriptor().additional_constraints
 
 
 def test_a_field_without_param_metadata_is_refused() -> None:

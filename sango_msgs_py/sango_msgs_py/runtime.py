@@ -79,20 +79,32 @@ class WarnThrottle:
         )
 
 
-def matched_counts(publishers: Sequence[Any]) -> dict[str, int]:
-    """Topic -> the subscriptions each rclpy publisher has matched, by its own count (None
-    entries, publishers a config left out, are skipped)."""
-    return {p.topic_name: p.get_subscription_count() for p in publishers if p is not None}
+_NOT_REPORTED = ("/rosout", "/parameter_events")
+"""Topics every node has, not part of what the graph does."""
 
 
-def serve_matched(node: Any, publishers: Callable[[], Sequence[Any]]) -> None:
-    """Offer ``~/matched`` (names.MATCHED_SERVICE) on ``node``: :func:`matched_counts` of
-    ``publishers()`` as JSON in a Trigger reply.
+def matched_counts(node: Any) -> dict[str, dict[str, int]]:
+    """What ``~/matched`` answers (as JSON): ``publishers``, topic -> the subscriptions the
+    node's publisher on it has matched; ``subscriptions``, topic -> the publishers its
+    subscription has matched; each by that endpoint's own count, for every topic of the
+    node but /rosout and /parameter_events."""
+    pubs = {p.topic_name: p.get_subscription_count() for p in node.publishers}
+    subs = {s.topic_name: s.get_publisher_count() for s in node.subscriptions}
+    return {
+        "publishers": {t: n for t, n in sorted(pubs.items()) if t not in _NOT_REPORTED},
+        "subscriptions": {t: n for t, n in sorted(subs.items()) if t not in _NOT_REPORTED},
+    }
 
-    DDS matches a publisher and a subscription at each end on its own time, and a volatile
-    message sent before the publisher's end has matched never arrives: a subscription's
-    ``get_publisher_count`` cannot tell. A recorder or observer that must get a node's first
-    message asks the node (RosGraph.wait_matched) before the graph starts stepping."""
+
+def serve_matched(node: Any) -> None:
+    """Offer ``~/matched`` (names.MATCHED_SERVICE, std_srvs/Trigger) on ``node``: its
+    :func:`matched_counts` as JSON in the reply's message.
+
+    DDS matches a publisher and a subscription at each end on its own time. A volatile
+    message sent before the publisher's end has matched never arrives, nor one sent before
+    the subscription's end has (it is dropped as coming from an unknown writer); neither end
+    can see the other's. A recorder, observer or player that must get or give a first
+    message asks the nodes at the other ends (RosGraph.wait_matched, sango_tools.play)."""
     import json
 
     from std_srvs.srv import Trigger
@@ -101,7 +113,7 @@ def serve_matched(node: Any, publishers: Callable[[], Sequence[Any]]) -> None:
 
     def on_call(request: Any, response: Any) -> Any:
         response.success = True
-        response.message = json.dumps(matched_counts(publishers()), sort_keys=True)
+        response.message = json.dumps(matched_counts(node))
         return response
 
     node.create_service(Trigger, names.MATCHED_SERVICE, on_call)

@@ -425,16 +425,33 @@ def test_every_node_reports_its_end_of_each_match(graph: RosGraph) -> None:
     ]
     try:
         assert graph.wait_matched({names.GROUPS: [me, names.POLICY_NODE], names.CMD_MOVE: [me]})
-        grouping = json.loads(
-            graph.call(Trigger, "/grouping_node/matched", Trigger.Request()).message
-        )
-        policy = json.loads(graph.call(Trigger, "/policy_node/matched", Trigger.Request()).message)
-        sim = json.loads(graph.call(Trigger, "/sim_node/matched", Trigger.Request()).message)
-        assert grouping["/groups"] == 2  # the policy node and this test
-        assert policy["/cmd_move"] == 2  # the sim and this test
-        assert sim["/odom"] >= 2 and "/groups" not in sim  # grouping and policy nodes
-        # A subscription no publisher can serve is not waited for; one of a node that is
-        # not there is, until the timeout: False, not an error.
+
+        def matched(node: str) -> dict[str, dict[str, int]]:
+            reply = graph.call(Trigger, f"/{node}/matched", Trigger.Request())
+            return json.loads(reply.message)
+
+        # Each end on its own time: the wait covered the ends this test named; the rest (the
+        # sim's command subscription, the odom subscriptions) are waited for here.
+        def settled() -> bool:
+            grouping, policy, sim = (
+                matched(n) for n in (names.GROUPING_NODE, names.POLICY_NODE, names.SIM_NODE)
+            )
+            return (
+                grouping["publishers"]["/groups"] == 2  # the policy node and this test
+                and policy["publishers"]["/cmd_move"] == 2  # the sim and this test
+                and sim["publishers"]["/odom"] == 2  # the grouping and policy nodes
+                and grouping["subscriptions"] == {"/obstacles": 1, "/odom": 1}
+                and policy["subscriptions"]["/groups"] == 1
+                and sim["subscriptions"]["/cmd_move"] == 1
+            )
+
+        graph.wait_for(settled, 30.0, "every end of the graph's matches")
+        grouping = matched(names.GROUPING_NODE)
+        assert "/groups" not in matched(names.SIM_NODE)["publishers"]
+        assert "/rosout" not in grouping["publishers"]
+        assert "/parameter_events" not in grouping["subscriptions"]
+        # A subscription of a node that is not there is waited for until the timeout:
+        # False, not an error.
         assert not graph.wait_matched({names.GROUPS: ["nobody"]}, timeout_s=1.0)
     finally:
         for sub in subs:

@@ -10,6 +10,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from collections import defaultdict
 from collections.abc import Iterator
 from pathlib import Path
@@ -347,6 +348,89 @@ def test_render_refuses_a_file_compressed_bag(
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert out.returncode == 2 and "file-compressed bags are not read here" in out.stderr
+
+
+def test_a_played_bag_regroups_exactly_as_recorded(demo_run: tuple[Path, str, Bag]) -> None:
+    """Replay like a ROS system: ``sango play`` publishes the recorded obstacles and odom into
+    a fresh grouping node, which publishes the recorded groups again, byte for byte (the
+    grouping is a function of its inputs and their stamps, and the demo's bag holds every
+    step from the first: the demo waits for each publisher's end of the match)."""
+    from sensor_msgs.msg import PointCloud2
+
+    from sango_msgs_py import names
+    from sango_msgs_py.qos import profile_for
+
+    bag_dir, _, bag = demo_run
+    recorded = [raw for _, _, raw in bag.msgs["/groups"]]
+    steps = [_stamp(m) for _, m, _ in bag.msgs["/obstacles"]]
+    grouped = [_stamp(m) for _, m, _ in bag.msgs["/groups"]]
+    assert grouped == steps and len(steps) > 10, (
+        f"steps without recorded groups: {sorted(set(steps) - set(grouped))} of {steps}"
+    )
+    graph = RosGraph([node_from_graph("grouping_node")])
+    got: list[bytes] = []
+    proc = None
+    try:
+        graph.start()
+        graph.wait_connected(90.0)
+        obs = graph.observer
+        obs.create_subscription(
+            PointCloud2, names.GROUPS, got.append, profile_for(names.GROUPS), raw=True
+        )
+        assert graph.wait_matched({names.GROUPS: [obs.get_name()]}, timeout_s=60.0)
+        proc = subprocess.Popen(
+            sango("play", "--bag", str(bag_dir), "--topics", "obstacles", "odom",
+                  "--rate", "4", "--wait-s", "30", "--domain-id", str(graph.domain_id)),
+            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            env=_env(graph.domain_id),
+        )  # fmt: skip
+        graph.wait_for(lambda: proc.poll() is not None, 120.0, "sango play to finish")
+        end = time.monotonic() + 10.0
+        while len(got) < len(recorded) and time.monotonic() < end:
+            graph.spin_once(0.05)
+        text = proc.stdout.read() if proc.stdout else ""
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        graph.stop()
+    assert proc.returncode == 0, text
+    assert f"/obstacles: {bag.count('/obstacles')}" in text and "note:" not in text, text
+
+    def stamps(raws: list[bytes]) -> list[int]:
+        return [_stamp(deserialize_message(r, PointCloud2)) for r in raws]
+
+    assert stamps([bytes(g) for g in got]) == stamps(recorded), text
+    assert [bytes(g) for g in got] == recorded
+
+
+def test_play_refuses_what_it_cannot_play_in_one_line(
+    demo_run: tuple[Path, str, Bag], tmp_path: Path
+) -> None:
+    """A topic not in the bag, a damaged message (refused before it reaches a node), a
+    directory that is not a bag, a rate of nothing: one error line each, exit 2."""
+    bag_dir, _, _ = demo_run
+    damaged = _mutated_copy(
+        bag_dir,
+        tmp_path / "bag",
+        lambda topic, msgtype, data: (msgtype, b"\x00\x01\x00\x00garbage") if topic == "/odom"
+        else (msgtype, data),
+    )  # fmt: skip
+    domain = ros_graph.private_domain_id()
+    cases = [
+        (("--bag", str(bag_dir), "--topics", "nope"), "no topic /nope in the bag"),
+        (("--bag", str(damaged), "--topics", "odom"), "cannot play the bag at /odom message 1"),
+        (("--bag", str(tmp_path)), "not a rosbag2 directory"),
+        (("--bag", str(bag_dir), "--rate", "0"), "--rate must be > 0"),
+    ]
+    for argv, needle in cases:
+        out = subprocess.run(
+            sango("play", *argv, "--wait-s", "0", "--domain-id", str(domain)),
+            capture_output=True, text=True, timeout=120, env=_env(domain),
+        )  # fmt: skip
+        lines = [ln for ln in out.stderr.splitlines() if ln.startswith("error:")]
+        assert out.returncode == 2 and len(lines) == 1 and needle in lines[0], out.stderr
+        assert "Traceback" not in out.stderr
 
 
 def test_bag_info_refuses_custom_data_that_is_not_strings(

@@ -25,7 +25,7 @@ from sango_grouping import Group, GroupingConfig, GroupTracker
 from sango_msgs_py import MessageError, names
 from sango_msgs_py.groups import groups_to_msg
 from sango_msgs_py.markers import group_markers
-from sango_msgs_py.obstacles import Obstacles, obstacles_from_msg
+from sango_msgs_py.obstacles import Obstacles, obstacles_from_msg, obstacles_to_msg
 from sango_msgs_py.odom import OdomData, odom_from_msg
 from sango_msgs_py.parameters import (
     ParameterStartError,
@@ -90,6 +90,19 @@ def group_step(
     return groups, xy
 
 
+def warm_up(cfg: GroupingConfig, marker_lifetime_s: float) -> None:
+    """One step of made-up people through the node's whole path (decode, group, encode), on
+    a tracker of its own: the compiled kernels load from their cache now, not on the first
+    real step, which would otherwise wait a fraction of a second with its inputs queueing
+    (and a bag played fast would overflow the subscriptions' queues)."""
+    xy = np.array([[0.5, 0.0], [0.0, 0.5], [-0.5, 0.0], [4.0, 4.0]])
+    obstacles = obstacles_from_msg(obstacles_to_msg(xy, np.zeros_like(xy), 0.3, 0))
+    tracker = GroupTracker(cfg)
+    groups, people = group_step(tracker, obstacles, np.zeros(2), 0.0)
+    groups_to_msg(groups, 0, lambda g: people[list(g.members)] if g.visible else None)
+    group_markers(groups, tracker.previous, 0, marker_lifetime_s)
+
+
 class GroupingNode(Node):
     """DBSCAN grouping as a ROS 2 node (see the module docstring)."""
 
@@ -112,6 +125,7 @@ class GroupingNode(Node):
             raise NodeStartError(str(exc)) from None
         self.executor_kind = self.cfg.executor
         self._warn = WarnThrottle(self.get_logger(), WARN_EVERY_S)
+        warm_up(self.tracker.config, self.cfg.marker_lifetime_s)
         self.obstacles: Obstacles | None = None
         self.odom: OdomData | None = None
         self.last_done_ns = -1
@@ -121,7 +135,7 @@ class GroupingNode(Node):
         self.pub_markers = self.create_publisher(
             MarkerArray, names.GROUP_MARKERS, profile_for(names.GROUP_MARKERS)
         )
-        serve_matched(self, lambda: (self.pub_groups, self.pub_markers))
+        serve_matched(self)
         self.create_subscription(
             PointCloud2, names.OBSTACLES, self._on_obstacles, profile_for(names.OBSTACLES)
         )

@@ -236,7 +236,7 @@ class PolicyNode(Node):
             if self.cfg.publish_cmd_vel
             else None
         )
-        serve_matched(self, lambda: (self.pub_move, self.pub_stamp, self.pub_vel))
+        serve_matched(self)
         sub = self.create_subscription
         sub(OccupancyGrid, names.MAP, self._on_map, qos(names.MAP))
         sub(PoseStamped, names.GOAL_POSE, self._on_goal, qos(names.GOAL_POSE))

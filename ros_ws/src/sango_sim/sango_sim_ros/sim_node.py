@@ -47,7 +47,6 @@ from sango_msgs_py.qos import profile_for
 from sango_msgs_py.runtime import (
     NodeStartError,
     WarnThrottle,
-    matched_counts,
     run_node,
     serve_matched,
 )
@@ -165,7 +164,7 @@ class SimNode(Node):
         )
         self.create_service(Trigger, names.RESET_SERVICE, self._on_reset)
         self.create_service(SetBool, names.PAUSE_SERVICE, self._on_pause)
-        serve_matched(self, self._state_publishers)
+        serve_matched(self)
         self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._on_tick)
         self.create_timer(1.0, self._publish_stats)
         self._publish_episode_start()
@@ -486,16 +485,12 @@ class SimNode(Node):
             "subscribers": self._subscribers(),
         }
 
-    def _state_publishers(self) -> list[Any]:
-        return [self.pub_odom, self.pub_scan, self.pub_obstacles, self.pub_map, self.pub_goal,
-                self.pub_episode, self.pub_clock]  # fmt: skip
-
     def _subscribers(self) -> dict[str, int]:
         """How many subscriptions each of the sim's state and episode publishers has matched
-        (its own end of each match), as ``~/matched`` answers too (runtime.serve_matched): a
-        recorder or observer that must see the first step waits until these reach what it
-        sees on the graph (RosGraph.wait_matched)."""
-        return matched_counts(self._state_publishers())
+        (its own end of each match), as ``~/matched`` answers too (runtime.serve_matched)."""
+        pubs = [self.pub_odom, self.pub_scan, self.pub_obstacles, self.pub_map, self.pub_goal,
+                self.pub_episode, self.pub_clock]  # fmt: skip
+        return {p.topic_name: p.get_subscription_count() for p in pubs if p is not None}
 
     def _publish_stats(self) -> None:
         self.pub_stats.publish(String(data=json.dumps(self.loop_stats())))

@@ -67,6 +67,9 @@ CLOCK_DECIDE_S = 5.0
 """No ``/clock`` publisher this long after the first message: the bag uses receive (wall)
 time."""
 SUBSCRIPTION_DEPTH = 1000
+LINGER_CAP = 4.0
+"""A stop's linger ends after this many times its length even while messages keep coming
+(a graph that goes on publishing)."""
 
 
 class RecordError(RuntimeError):
@@ -309,6 +312,7 @@ class BagRecorder:
         self._write_clock = False
         self._clock_ns: int | None = None  # /clock time of the last message written
         self._first_message_mono: float | None = None
+        self._last_message_mono = 0.0
         self._first_ns: int | None = None
         self._last_ns = 0
 
@@ -364,13 +368,19 @@ class BagRecorder:
         return self._writer is not None
 
     def stop(self, linger_s: float = 0.0) -> RecordSummary:
-        """Keep recording ``linger_s`` more, then write everything and close the bag. A
-        Ctrl-C or SIGTERM during the linger ends it; during the close (about a second) they
-        are held off (:func:`_signals_held`), so an impatient second Ctrl-C cannot leave a
-        bag without its metadata."""
+        """Keep recording until ``linger_s`` has passed without a message (at most
+        LINGER_CAP times ``linger_s``: what a run's last step caused, its groups and
+        command, may still be on its way on a loaded machine), then write everything and
+        close the bag. A Ctrl-C or SIGTERM during the linger ends it; during the close (about
+        a second) they are held off (:func:`_signals_held`), so an impatient second Ctrl-C
+        cannot leave a bag without its metadata."""
         try:
             if linger_s > 0 and self._thread is not None:
-                time.sleep(linger_s)
+                t0 = time.monotonic()
+                while (now := time.monotonic()) < t0 + LINGER_CAP * linger_s:
+                    if now - max(t0, self._last_message_mono) >= linger_s:
+                        break
+                    time.sleep(0.02)
         except KeyboardInterrupt:
             pass
         with _signals_held():
@@ -552,8 +562,9 @@ class BagRecorder:
 
     def _on_message(self, topic: str, data: bytes, info: Mapping[str, Any]) -> None:
         received = int(info.get("received_timestamp") or 0) or time.time_ns()
+        self._last_message_mono = time.monotonic()
         if self._first_message_mono is None:
-            self._first_message_mono = time.monotonic()
+            self._first_message_mono = self._last_message_mono
         clock_ns = None
         if topic == CLOCK:
             from rclpy.serialization import deserialize_message

@@ -450,22 +450,62 @@ class RosGraph:
     def wait_matched(
         self, subscribers: Mapping[str, Sequence[str]], timeout_s: float = 60.0
     ) -> bool:
-        """Wait until the graph's publishers on each topic of ``subscribers`` have matched
-        every subscription the observer sees on it of their type and with a QoS they can
-        serve, those of the nodes it names among them. False after ``timeout_s``.
+        """Wait until both ends of each match on each topic of ``subscribers`` are there:
+        the graph's publishers on it have matched every subscription the observer sees on it
+        of their type and with a QoS they can serve, those of the nodes it names among them;
+        and the subscriptions of the named nodes that are the graph's own (``~/matched``) or
+        the observer have matched those publishers. False after ``timeout_s``.
 
         A subscription sees its publisher (``get_publisher_count``) on its own time, and the
-        publisher sees it on its own: a volatile message sent before the publisher's end has
-        matched never reaches it. Each node reports its end on ``~/matched``
-        (runtime.serve_matched); call this before the graph steps (the sim unpaused)."""
+        publisher sees it on its own: a volatile message sent before both ends have matched
+        never arrives. Each node reports its ends on ``~/matched`` (runtime.serve_matched);
+        call this before the graph steps (the sim unpaused)."""
         from std_srvs.srv import Trigger
+
+        from sango_tools.record import type_name
 
         wanted = {(t if t.startswith("/") else "/" + t): list(n) for t, n in subscribers.items()}
         ours = set(self.procs)
         deadline = time.monotonic() + timeout_s
 
+        me = self.observer.get_name()
+
+        def ask(node: str, replies: dict[str, Any]) -> dict[str, Any] | None:
+            """``node``'s ``~/matched`` (one call per round), None once the deadline passed."""
+            if node not in replies:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return None
+                service = f"/{node}/{names.MATCHED_SERVICE.removeprefix('~/')}"
+                reply = self.call(Trigger, service, Trigger.Request(), timeout_s=left)
+                replies[node] = json.loads(reply.message)
+            return replies[node]
+
+        def serving(pubs: Sequence[Any], type_: str, qos: Any) -> int:
+            return sum(p.topic_type == type_ and servable(p.qos_profile, qos) for p in pubs)
+
+        def subscribed(node: str, topic: str, pubs: Sequence[Any], subs: Sequence[Any]) -> bool:
+            """Whether ``node``'s subscription end on ``topic`` has matched the ``pubs`` that
+            can serve it."""
+            if node == me:
+                return all(
+                    s.get_publisher_count() >= serving(pubs, type_name(s.msg_type), s.qos_profile)
+                    for s in self.observer.subscriptions
+                    if s.topic_name == topic
+                )
+            if node not in ours:
+                return True  # not the graph's: nothing here can see its end
+            counts = ask(node, replies)
+            want = max(
+                (serving(pubs, i.topic_type, i.qos_profile) for i in subs if i.node_name == node),
+                default=0,
+            )
+            return counts is not None and counts["subscriptions"].get(topic, 0) >= want
+
+        replies: dict[str, Any] = {}
+
         def matched() -> bool:
-            replies: dict[str, dict[str, int]] = {}  # node -> its counts, one call each
+            replies.clear()  # node -> its counts, one call each per round
             for topic, nodes in wanted.items():
                 if not all(self.has_endpoint(n, topic, "sub") for n in nodes):
                     return False
@@ -478,20 +518,15 @@ class RosGraph:
                     return False
                 subs = self.observer.get_subscriptions_info_by_topic(topic)
                 for pub in pubs:
-                    servable = sum(
-                        i.topic_type == pub.topic_type
-                        and _servable(pub.qos_profile, i.qos_profile)
+                    can_serve = sum(
+                        i.topic_type == pub.topic_type and servable(pub.qos_profile, i.qos_profile)
                         for i in subs
                     )
-                    if pub.node_name not in replies:
-                        left = deadline - time.monotonic()
-                        if left <= 0:
-                            return False
-                        service = f"/{pub.node_name}/{names.MATCHED_SERVICE.removeprefix('~/')}"
-                        reply = self.call(Trigger, service, Trigger.Request(), timeout_s=left)
-                        replies[pub.node_name] = json.loads(reply.message)
-                    if not replies[pub.node_name].get(topic, 0) >= servable > 0:
+                    counts = ask(pub.node_name, replies)
+                    if counts is None or not counts["publishers"].get(topic, 0) >= can_serve > 0:
                         return False
+                if not all(subscribed(n, topic, pubs, subs) for n in nodes):
+                    return False
             return True
 
         try:
@@ -546,7 +581,7 @@ class RosGraph:
             self.observer.destroy_subscription(sub)
 
 
-def _servable(pub: Any, sub: Any) -> bool:
+def servable(pub: Any, sub: Any) -> bool:
     """Whether a publisher of rclpy QoS profile ``pub`` can serve a subscription of profile
     ``sub``: a reliable subscription needs a reliable publisher, a transient-local one a
     transient-local publisher (the sim sets no deadline or liveliness, the other policies

@@ -4,6 +4,7 @@ from sango_tools.cli.commands import (
     bench,
     demo,
     eval,
+    play,
     plots,
     record,
     render,
@@ -23,5 +24,6 @@ REGISTRY = [
     bench.register,
     demo.register,
     record.register,
+    play.register,
     topic.register,
 ]

@@ -80,15 +80,16 @@ def run(args: argparse.Namespace) -> int:
         if args.episodes is not None
         else "until Ctrl-C"
     )
-    print(f"sango record: ROS domain {domain} -> {args.out}, {until}")
-    sys.stdout.flush()
     t0 = time.monotonic()
     failed: RecordError | None = None
     interrupted = False
-    # SIGTERM is a stop from the recorder's start on (it killed the process there, the bag
-    # unclosed); a stop during the start closes the (empty) bag there, any later one here.
+    # SIGTERM is a stop from before the start line on (it killed the process there, 143, and
+    # later the bag unclosed); a stop during the start closes the (empty) bag there, any
+    # later one here.
     try:
         with sigterm_interrupts():
+            print(f"sango record: ROS domain {domain} -> {args.out}, {until}")
+            sys.stdout.flush()
             try:
                 recorder.start()
             except RecordError as exc:

@@ -185,6 +185,23 @@ def test_stale_inputs_make_the_policy_publish_stay(graph: RosGraph) -> None:
     tap.wait(lambda: tap.moved_since(k), 30, "the robot to move again")
 
 
+def test_a_pause_keeps_the_answer_the_step_had(graph: RosGraph) -> None:
+    """The policy answers the step that is out (command and echo); paused longer than
+    input_timeout_s, it then publishes watchdog STAYs without an echo. Those must not replace
+    the answer: on resume the robot moves with it (it stood still for a step before)."""
+    tap = _loop(graph)
+    tap.wait(lambda: tap.moved_since(0) and len(tap.moves) > 0, 60, "the robot to move")
+    graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=True))
+    since = time.monotonic()
+    tap.wait(lambda: sum(t > since for t, _ in tap.moves) >= 3, 30, "watchdog STAYs")
+    assert {m for t, m in tap.moves if t > since + 0.6} == {STAY}
+    stamp, xy = tap.odom[-1]
+    graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
+    tap.wait(lambda: any(s > stamp for s, _ in tap.odom), 30, "the first step after the pause")
+    after = next(p for s, p in tap.odom if s > stamp)
+    assert after != xy, f"the first step after the pause applied STAY at {xy}"
+
+
 def test_a_policy_alone_says_which_inputs_it_waits_for(graph: RosGraph) -> None:
     graph.start_node(policy_node(policy="greedy"))
     graph.wait_connected(STARTUP_S)

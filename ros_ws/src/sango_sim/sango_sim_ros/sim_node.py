@@ -143,6 +143,7 @@ class SimNode(Node):
         self.state_published = False  # the current step's state is out; a command may come
         self.fresh_move: int | None = None
         self.echoed = False  # the policy echoed the stamp of the step that is out
+        self.answer_locked = False  # its answer came with the echo: later commands ignored
         self.publish_wall_ns = 0
         self.unanswered: dict[int, int] = {}  # stamp -> wall ns it was published, recent steps
         self.reset_began = time.monotonic()
@@ -359,6 +360,7 @@ class SimNode(Node):
         odom, scan, obstacles = state_messages(sim, sim.agent_vel, ns)
         self.publish_wall_ns = time.monotonic_ns()
         self.echoed = False
+        self.answer_locked = False
         self.unanswered[ns] = self.publish_wall_ns
         while len(self.unanswered) > UNANSWERED_KEPT:
             del self.unanswered[next(iter(self.unanswered))]
@@ -380,6 +382,14 @@ class SimNode(Node):
             return
         if not self.state_published:
             return  # between episodes: no step to answer
+        if self.echoed:
+            # The step was answered: its command is the one that came with the echo (just
+            # before it, or just after when the echo overtook it). Later ones without an
+            # echo, such as the policy's watchdog STAY while the sim is paused or slow, do
+            # not replace it.
+            if self.answer_locked:
+                return
+            self.answer_locked = True
         self.fresh_move = move  # also while paused: it answers the step that is out
         # Lockstep steps on the policy's answer: with a cmd_move/stamp echo publisher, the
         # answer is the command that comes with the echo of this step (a watchdog STAY sent
@@ -401,6 +411,7 @@ class SimNode(Node):
             self.stat_late += 1  # answered after the next step was out
             return
         self.echoed = True
+        self.answer_locked = self.fresh_move is not None
         if self.cfg.step_on_command and self.running and self.fresh_move is not None:
             self._advance()  # the command came first (the usual order)
 

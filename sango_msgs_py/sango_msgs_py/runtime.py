@@ -83,6 +83,16 @@ _NOT_REPORTED = ("/rosout", "/parameter_events")
 """Topics every node has, not part of what the graph does."""
 
 
+def steady_timer(node: Any, period_s: float, callback: Callable[[], None]) -> Any:
+    """A timer of ``node`` on the steady clock, not the node's: with ``use_sim_time:=true``
+    a node-clock timer waits for ``/clock``, which the sim's own tick publishes (it never
+    ticked), and a watchdog stops when ``/clock`` does (when it is needed most). The nodes
+    pace and time out in wall time; only stamps are simulated time."""
+    from rclpy.clock import Clock, ClockType
+
+    return node.create_timer(period_s, callback, clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+
 def matched_counts(node: Any) -> dict[str, dict[str, int]]:
     """What ``~/matched`` answers (as JSON): ``publishers``, topic -> the subscriptions the
     node's publisher on it has matched; ``subscriptions``, topic -> the publishers its

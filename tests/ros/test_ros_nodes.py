@@ -202,6 +202,21 @@ def test_a_pause_keeps_the_answer_the_step_had(graph: RosGraph) -> None:
     assert after != xy, f"the first step after the pause applied STAY at {xy}"
 
 
+@pytest.mark.parametrize("executor", ["single", "events"])
+def test_the_graph_runs_on_sim_time(graph: RosGraph, executor: str) -> None:
+    """With ``use_sim_time:=true`` the sim's tick waited for the /clock only the tick
+    publishes (nothing was ever published), and the policy's watchdog stopped with /clock."""
+    graph.start_node(sim_node(rate_hz=20.0, use_sim_time=True, executor=executor, **EMPTY_WORLD))
+    graph.start_node(grouping_node(use_sim_time=True))
+    graph.start_node(policy_node(policy="greedy", input_timeout_s=0.5, use_sim_time=True))
+    graph.wait_connected(STARTUP_S)
+    tap = Tap(graph)
+    tap.wait(lambda: len(tap.odom) > 10 and tap.moved_since(0), 60, "the robot to move")
+    graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=True))
+    since = time.monotonic()  # no /clock now: the watchdog still runs
+    tap.wait(lambda: sum(t > since for t, _ in tap.moves) >= 3, 30, "watchdog STAYs")
+
+
 def test_a_policy_alone_says_which_inputs_it_waits_for(graph: RosGraph) -> None:
     graph.start_node(policy_node(policy="greedy"))
     graph.wait_connected(STARTUP_S)

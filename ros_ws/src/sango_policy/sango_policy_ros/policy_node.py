@@ -47,6 +47,7 @@ from sango_msgs_py.runtime import (
     executor_param,
     run_node,
     serve_matched,
+    steady_timer,
 )
 from sango_msgs_py.scan import ScanData, scan_from_msg
 from sango_policy.agents.greedy import greedy_move
@@ -245,7 +246,7 @@ class PolicyNode(Node):
         sub(PointCloud2, names.OBSTACLES, self._on_obstacles, qos(names.OBSTACLES))
         if self.cfg.grouping:
             sub(PointCloud2, names.GROUPS, self._on_groups, qos(names.GROUPS))
-        self.create_timer(1.0 / self.cfg.watchdog_hz, self._on_watchdog)
+        steady_timer(self, 1.0 / self.cfg.watchdog_hz, self._on_watchdog)
         self.get_logger().info(
             f"policy {self.policy_label}, grouping {'on' if self.cfg.grouping else 'off'}"
         )

@@ -49,6 +49,7 @@ from sango_msgs_py.runtime import (
     WarnThrottle,
     run_node,
     serve_matched,
+    steady_timer,
 )
 from sango_msgs_py.scan import scan_to_msg
 from sango_msgs_py.stamps import NS_PER_S, to_stamp
@@ -166,8 +167,8 @@ class SimNode(Node):
         self.create_service(Trigger, names.RESET_SERVICE, self._on_reset)
         self.create_service(SetBool, names.PAUSE_SERVICE, self._on_pause)
         serve_matched(self)
-        self.timer = self.create_timer(1.0 / self.cfg.rate_hz, self._on_tick)
-        self.create_timer(1.0, self._publish_stats)
+        self.timer = steady_timer(self, 1.0 / self.cfg.rate_hz, self._on_tick)
+        steady_timer(self, 1.0, self._publish_stats)
         self._publish_episode_start()
         self.get_logger().info(
             f"{self.cfg.scenario}: {self.world.sim.grid.shape[1]}x{self.world.sim.grid.shape[0]}"
@@ -208,7 +209,7 @@ class SimNode(Node):
         if "rate_hz" in changed:
             self.timer.cancel()
             self.destroy_timer(self.timer)
-            self.timer = self.create_timer(1.0 / cfg.rate_hz, self._on_tick)
+            self.timer = steady_timer(self, 1.0 / cfg.rate_hz, self._on_tick)
         if "seed" in changed:
             self.next_seed = cfg.seed
         self.get_logger().info(f"parameters {sorted(changed)} set")

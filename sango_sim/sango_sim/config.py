@@ -181,7 +181,13 @@ class SimConfig:
     agent: AgentConfig = field(default_factory=AgentConfig)
     people: PeopleConfig = field(default_factory=PeopleConfig)
     lidar: LidarConfig = field(default_factory=LidarConfig)
-    dt_s: float = param(1.0, "simulated seconds per step", low=0.0, low_open=True)
+    dt_s: float = param(
+        1.0,
+        "simulated seconds per step (1 us to 60 s: a step is a whole number of nanoseconds on "
+        "the graph's clock, and its stamps stay within a ROS time's range)",
+        low=1e-6,
+        high=60.0,
+    )
     tau: int = param(200, "episode horizon in steps (timeout at t >= tau)", low=1)
 
     def __post_init__(self) -> None:

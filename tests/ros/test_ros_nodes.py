@@ -490,6 +490,24 @@ def test_every_node_reports_its_end_of_each_match(graph: RosGraph) -> None:
             obs.destroy_subscription(sub)
 
 
+def test_the_grouping_node_says_when_time_goes_back() -> None:
+    """Stamps going back (a new run, a bag played again) clear the group memory; the node
+    hid the tracker's warning with the expected NaN-gap ones. It now passes it on."""
+    from sango_grouping_ros.grouping_node import group_step
+    from sango_msgs_py.obstacles import obstacles_from_msg
+
+    xy = np.array([[0.5, 0.0], [0.0, 0.5], [-0.5, 0.0]])
+    tracker = GroupTracker(GroupingConfig())
+    said: list[str] = []
+    ids = []
+    for t in (10.0, 11.0, 3.0):
+        obstacles = obstacles_from_msg(obstacles_to_msg(xy, np.zeros_like(xy), 0.3, int(t * 1e9)))
+        groups, _ = group_step(tracker, obstacles, np.zeros(2), t, said.append)
+        ids.append([g.id for g in groups])
+    assert ids == [[0], [0], [1]]
+    assert len(said) == 1 and "time went back from 11.0 s to 3.0 s" in said[0], said
+
+
 def test_log_text_reads_a_restarted_nodes_runs_in_order(tmp_path: Any) -> None:
     g = RosGraph(log_dir=tmp_path)
     for name, text in [

@@ -75,6 +75,34 @@ def test_specs_follow_the_dataclasses() -> None:
     assert "sklearn" in grouping["backend"].descriptor().additional_constraints
 
 
+def test_values_that_broke_a_node_later_are_refused_when_set() -> None:
+    """A review set them at runtime: dt_s 1e300 was accepted and crashed the sim at the next
+    episode (an infinite stamp), 1e-10 gave every step the same stamp; marker_lifetime_s
+    3e9 wrapped to a negative lifetime on the wire, and 0 (ROS's "forever") was refused."""
+    from sango_grouping_ros.grouping_node import GroupingNodeConfig
+    from sango_msgs_py.markers import group_markers
+    from sango_sim.errors import ConfigError
+    from sango_sim.params import override
+
+    for dt in (1e300, 61.0, 1e-10, 0.0):
+        with pytest.raises(ConfigError, match="dt_s must be"):
+            override(SimConfig(), {"dt_s": dt})
+    assert override(SimConfig(), {"dt_s": 60.0}).dt_s == 60.0
+    lifetime = {s.name: s for s in specs_from_dataclass(GroupingNodeConfig)}["marker_lifetime_s"]
+    assert lifetime.descriptor().floating_point_range[0].to_value == 2**31 - 1
+    with pytest.raises(ValueError, match="marker_lifetime_s"):
+        GroupingNodeConfig(marker_lifetime_s=3e9)
+    import numpy as np
+
+    from sango_grouping import GroupTracker
+
+    xy = np.array([[0.5, 0.0], [0.0, 0.5], [-0.5, 0.0]])
+    groups = GroupTracker().update(xy, None, np.zeros(2), 0.0)
+    zero = GroupingNodeConfig(marker_lifetime_s=0.0).marker_lifetime_s
+    drawn = [m for m in group_markers(groups, [], 0, zero).markers if m.action == m.ADD]
+    assert drawn and all(m.lifetime.sec == 0 and m.lifetime.nanosec == 0 for m in drawn)
+
+
 def test_a_field_without_param_metadata_is_refused() -> None:
     """One config convention: every field is declared with sango_sim.params.param."""
     from dataclasses import dataclass

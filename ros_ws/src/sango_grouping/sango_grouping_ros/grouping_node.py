@@ -9,7 +9,7 @@ Every GroupingConfig field is a parameter; a change rebuilds the tracker (memory
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,7 +51,11 @@ class GroupingNodeConfig:
     """The grouping node's own settings (DBSCAN's are GroupingConfig's)."""
 
     marker_lifetime_s: float = param(
-        1.0, "RViz markers vanish this long after the last update", low=0.0, low_open=True
+        1.0,
+        "RViz markers vanish this long after the last update (0: never, the ROS convention; "
+        "at most a ROS duration's 2^31 - 1 s)",
+        low=0.0,
+        high=float(2**31 - 1),
     )
     sync_slop_s: float = param(
         0.0,
@@ -66,7 +70,11 @@ class GroupingNodeConfig:
 
 
 def group_step(
-    tracker: GroupTracker, obstacles: Obstacles, agent_xy: NDArray[np.float64], t_s: float
+    tracker: GroupTracker,
+    obstacles: Obstacles,
+    agent_xy: NDArray[np.float64],
+    t_s: float,
+    time_went_back: Callable[[str], None] | None = None,
 ) -> tuple[list[Group], NDArray[np.float64]]:
     """One tracker update on decoded obstacles: (groups, people positions indexed by id).
 
@@ -84,9 +92,12 @@ def group_step(
         xy = np.full((size, 2), np.nan)
         vel = np.full((size, 2), np.nan)
         xy[ids], vel[ids] = obstacles.xy, obstacles.vel
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # NaN gaps and clock resets
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)  # NaN gaps are expected, not said
         groups = tracker.update(xy, vel, agent_xy, t_s)
+    for w in caught:  # the tracker forgot its groups: said (``time_went_back``), not hidden
+        if time_went_back is not None and "time went back" in str(w.message):
+            time_went_back(str(w.message))
     return groups, xy
 
 
@@ -176,7 +187,13 @@ class GroupingNode(Node):
         if abs(obs.stamp_ns - odom.stamp_ns) > self.cfg.sync_slop_s * NS_PER_S:
             return
         try:
-            groups, xy = group_step(self.tracker, obs, odom.xy, obs.stamp_ns / NS_PER_S)
+            groups, xy = group_step(
+                self.tracker,
+                obs,
+                odom.xy,
+                obs.stamp_ns / NS_PER_S,
+                lambda text: self._warn("clock", f"obstacles: {text} (a new run or a bag loop)"),
+            )
 
             def member_xy(g: Group) -> NDArray[np.float64] | None:
                 return xy[list(g.members)] if g.visible else None

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import time
+from collections import deque
 from collections.abc import Sequence
 from typing import Any
 
@@ -69,6 +70,9 @@ START_TRIES = 10
 """Seeds an episode start tries before the node pauses (a world that places no start, goal
 or crowd for this many seeds in a row)."""
 UNANSWERED_KEPT = 50
+STATS_WINDOW = 10_000
+"""loop_stats' latency and step-time percentiles are over this many recent cycles (a
+list of every cycle since a resume grew without limit and made each report slower)."""
 
 
 def episode_messages(sim: Simulator, stamp_ns: int) -> tuple[OccupancyGrid, PoseStamped]:
@@ -464,8 +468,8 @@ class SimNode(Node):
         self.stat_commanded = 0
         self.stat_late = 0
         self.unanswered.clear()
-        self.latencies_ms: list[float] = []
-        self.step_ms: list[float] = []
+        self.latencies_ms: deque[float] = deque(maxlen=STATS_WINDOW)
+        self.step_ms: deque[float] = deque(maxlen=STATS_WINDOW)
         self.stats_since = time.monotonic()
         self.stat_episode_gap_s = 0.0
         self.stat_episodes = 0

@@ -29,8 +29,9 @@ RESET_SERVICE = "~/reset"
 PAUSE_SERVICE = "~/pause"
 LOOP_STATS = "~/loop_stats"
 MATCHED_SERVICE = "~/matched"
-"""std_srvs/Trigger on every node: its reply's message is JSON, topic -> how many subscriptions
-that node's publisher on it has matched (the publisher's own end of each match)."""
+"""std_srvs/Trigger on every node: its reply's message is JSON, ``{"publishers": {topic: the
+subscriptions matched}, "subscriptions": {topic: the publishers matched}}``, each endpoint's
+own end of each match (runtime.matched_counts)."""
 
 # Default node names (the executables' names).
 SIM_NODE = "sim_node"

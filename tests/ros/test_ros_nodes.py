@@ -192,9 +192,9 @@ def test_a_pause_keeps_the_answer_the_step_had(graph: RosGraph) -> None:
     tap = _loop(graph)
     tap.wait(lambda: tap.moved_since(0) and len(tap.moves) > 0, 60, "the robot to move")
     graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=True))
-    since = time.monotonic()
+    since = time.monotonic() + 0.6  # past input_timeout_s = 0.5: only the watchdog's now
     tap.wait(lambda: sum(t > since for t, _ in tap.moves) >= 3, 30, "watchdog STAYs")
-    assert {m for t, m in tap.moves if t > since + 0.6} == {STAY}
+    assert {m for t, m in tap.moves if t > since} == {STAY}
     stamp, xy = tap.odom[-1]
     graph.call(SetBool, "/sim_node/pause", SetBool.Request(data=False))
     tap.wait(lambda: any(s > stamp for s, _ in tap.odom), 30, "the first step after the pause")

@@ -96,8 +96,11 @@ def group_step(
         warnings.simplefilter("always", RuntimeWarning)  # NaN gaps are expected, not said
         groups = tracker.update(xy, vel, agent_xy, t_s)
     for w in caught:  # the tracker forgot its groups: said (``time_went_back``), not hidden
-        if time_went_back is not None and "time went back" in str(w.message):
-            time_went_back(str(w.message))
+        if "time went back" in str(w.message):
+            if time_went_back is not None:
+                time_went_back(str(w.message))
+        elif not issubclass(w.category, RuntimeWarning):  # not ours to hide
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     return groups, xy
 
 

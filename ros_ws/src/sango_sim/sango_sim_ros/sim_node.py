@@ -388,13 +388,14 @@ class SimNode(Node):
         if not self.state_published:
             return  # between episodes: no step to answer
         if self.echoed:
-            # The step was answered: its command is the one that came with the echo (just
-            # before it, or just after when the echo overtook it). Later ones without an
+            # The step was answered: its command is the move that came with the echo (just
+            # before it, or just after when the echo overtook it). Later commands without an
             # echo, such as the policy's watchdog STAY while the sim is paused or slow, do
-            # not replace it.
+            # not replace it. A STAY is never locked in: the watchdog's can come just before
+            # the answer and the echo overtake that answer, so a move after it still counts.
             if self.answer_locked:
                 return
-            self.answer_locked = True
+            self.answer_locked = move != STAY
         self.fresh_move = move  # also while paused: it answers the step that is out
         # Lockstep steps on the policy's answer: with a cmd_move/stamp echo publisher, the
         # answer is the command that comes with the echo of this step (a watchdog STAY sent
@@ -416,7 +417,7 @@ class SimNode(Node):
             self.stat_late += 1  # answered after the next step was out
             return
         self.echoed = True
-        self.answer_locked = self.fresh_move is not None
+        self.answer_locked = self.fresh_move is not None and self.fresh_move != STAY
         if self.cfg.step_on_command and self.running and self.fresh_move is not None:
             self._advance()  # the command came first (the usual order)
 

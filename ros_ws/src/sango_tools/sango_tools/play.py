@@ -40,6 +40,8 @@ SETTLE_S = 2.0
 same this long before playing starts: it fills in as discovery goes on (a new participant
 can take over a second to see the others on a loaded machine)."""
 _UNKNOWN = object()
+CALL_S = 1.0
+"""How long one ``~/matched`` call may take before it is asked again (a reply can be lost)."""
 ACK_WAIT_S = 2.0
 """How long the reliable publishers may take, after the last message, until every
 subscription has acknowledged what they sent (the node is destroyed after that)."""
@@ -317,9 +319,10 @@ class _PlayerNode:
         return True
 
     def _matched_of(self, node: str, sub: Any, deadline: float) -> Any:
-        """``node``'s ``~/matched`` reply (a dict), or None when it offers no such service or
-        does not answer before ``deadline``; ``_UNKNOWN`` while discovery has not yet said
-        which node the subscription belongs to."""
+        """``node``'s ``~/matched`` reply (a dict); None when it offers no such service (not
+        one of SANGO's); ``_UNKNOWN`` while discovery has not yet said which node the
+        subscription belongs to, or its service did not answer within CALL_S (not matched
+        yet: asked again)."""
         import json
 
         import rclpy
@@ -344,26 +347,29 @@ class _PlayerNode:
             client = self._clients[service] = self.node.create_client(Trigger, service)
         # A node's service can be seen after its subscriptions: one not listed yet is given
         # a second (then taken for a node without it, not one of SANGO's).
-        left = deadline - time.monotonic()
-        if left <= 0 or not client.wait_for_service(
-            timeout_sec=left if listed else min(left, 1.0)
-        ):
+        left = min(CALL_S, deadline - time.monotonic())
+        if left <= 0 or not client.wait_for_service(timeout_sec=left):
             if not listed:
                 self._without.add(service)
-            return None
+                return None
+            return _UNKNOWN  # listed but not ready yet: asked again next round
         future = client.call_async(Trigger.Request())
         rclpy.spin_until_future_complete(
             self.node,
             future,
             executor=self._executor,
-            timeout_sec=max(0.0, deadline - time.monotonic()),
+            timeout_sec=max(0.0, min(CALL_S, deadline - time.monotonic())),
         )
         if not future.done() or future.result() is None:
-            return None
+            # A new client's first reply can be lost (the server had not matched its
+            # reader yet): not an answer, asked again next round on the same client.
+            future.cancel()
+            return _UNKNOWN
         try:
-            return json.loads(future.result().message)
+            reply = json.loads(future.result().message)
         except ValueError:
             return None
+        return reply if isinstance(reply, dict) else None
 
     def wait_acked(self, pubs: Iterable[Any], timeout_s: float) -> None:
         """Give the reliable publishers up to ``timeout_s`` to have every message

@@ -67,6 +67,14 @@ CLOCK_DECIDE_S = 5.0
 """No ``/clock`` publisher this long after the first message: the bag uses receive (wall)
 time."""
 SUBSCRIPTION_DEPTH = 1000
+NOT_QUIET = (
+    names.SIM_LOOP_STATS,
+    "/" + names.CMD_MOVE,
+    "/" + names.CMD_VEL,
+)
+"""Topics that go on while the graph has nothing more to say (the sim's 1 Hz stats, the
+policy's watchdog STAY and its cmd_vel): they do not hold a stop's linger open. A step's
+answer comes with its ``cmd_move/stamp`` echo, which does."""
 LINGER_CAP = 4.0
 """A stop's linger ends after this many times its length even while messages keep coming
 (a graph that goes on publishing)."""
@@ -368,7 +376,8 @@ class BagRecorder:
         return self._writer is not None
 
     def stop(self, linger_s: float = 0.0) -> RecordSummary:
-        """Keep recording until ``linger_s`` has passed without a message (at most
+        """Keep recording until ``linger_s`` has passed without a message (NOT_QUIET's
+        aside; at most
         LINGER_CAP times ``linger_s``: what a run's last step caused, its groups and
         command, may still be on its way on a loaded machine), then write everything and
         close the bag. A Ctrl-C or SIGTERM during the linger ends it; during the close (about
@@ -562,9 +571,11 @@ class BagRecorder:
 
     def _on_message(self, topic: str, data: bytes, info: Mapping[str, Any]) -> None:
         received = int(info.get("received_timestamp") or 0) or time.time_ns()
-        self._last_message_mono = time.monotonic()
+        now = time.monotonic()
+        if topic not in NOT_QUIET:
+            self._last_message_mono = now
         if self._first_message_mono is None:
-            self._first_message_mono = self._last_message_mono
+            self._first_message_mono = now
         clock_ns = None
         if topic == CLOCK:
             from rclpy.serialization import deserialize_message

@@ -58,6 +58,10 @@ NODE_ENDPOINTS = {
     names.POLICY_NODE: [(names.SCAN, "sub"), (names.CMD_MOVE, "pub")],
 }
 
+MATCHED_CALL_S = 2.0
+"""How long one ``~/matched`` call in :meth:`RosGraph.wait_matched` may take before the wait
+asks again."""
+
 _domain_counter = itertools.count()
 
 
@@ -253,8 +257,10 @@ class RosGraph:
         self._logs: dict[str, Any] = {}
         self._restarts: dict[str, int] = {}
         self.failures: dict[str, str] = {}
-        self._stopped: set[str] = set()
         """Log tails of the nodes that stop() saw exit with a non-zero status."""
+        self.killed: set[str] = set()
+        """Nodes :meth:`stop` had to SIGKILL: they had not stopped on SIGINT in time."""
+        self._stopped: set[str] = set()
         self._ctx: Any = None
         self.observer: Any = None
         self._executor: Any = None
@@ -344,6 +350,7 @@ class RosGraph:
                 codes[name] = proc.wait(timeout=max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 _signal_group(proc, signal.SIGKILL)
+                self.killed.add(name)
                 codes[name] = proc.wait(timeout=timeout_s)
             # A node may leave children; its whole group goes.
             _signal_group(proc, signal.SIGKILL)
@@ -471,13 +478,19 @@ class RosGraph:
         me = self.observer.get_name()
 
         def ask(node: str, replies: dict[str, Any]) -> dict[str, Any] | None:
-            """``node``'s ``~/matched`` (one call per round), None once the deadline passed."""
+            """``node``'s ``~/matched`` (one call per round); None when no reply came within
+            MATCHED_CALL_S (a new client's first reply can be lost: asked again next round)
+            or the deadline passed."""
             if node not in replies:
-                left = deadline - time.monotonic()
+                left = min(MATCHED_CALL_S, deadline - time.monotonic())
                 if left <= 0:
                     return None
                 service = f"/{node}/{names.MATCHED_SERVICE.removeprefix('~/')}"
-                reply = self.call(Trigger, service, Trigger.Request(), timeout_s=left)
+                try:
+                    reply = self.call(Trigger, service, Trigger.Request(), timeout_s=left)
+                except RosGraphError:
+                    self.check_alive()  # a node that died is an error; a lost reply is not
+                    return None
                 replies[node] = json.loads(reply.message)
             return replies[node]
 

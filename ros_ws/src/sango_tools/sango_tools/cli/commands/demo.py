@@ -243,8 +243,8 @@ def run(args: argparse.Namespace) -> int:
         codes = graph.stop()
         # Said on every way out, Ctrl-C's too: a node that ignored SIGINT was killed, and a
         # user (or a test) can tell that from a clean stop.
-        for name, code in codes.items():
-            if code == -signal.SIGKILL:
+        for name in sorted(graph.killed):
+            if codes.get(name) == -signal.SIGKILL:
                 sys.stderr.write(
                     f"sango demo: {name} did not stop within {STOP_TIMEOUT_S:g} s of SIGINT; "
                     "killed\n"

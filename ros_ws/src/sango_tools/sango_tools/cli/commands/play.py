@@ -11,6 +11,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+MAX_WAIT_S = 3600.0
+
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p = sub.add_parser("play", help="play a rosbag2 directory back into a running graph")
@@ -46,8 +48,8 @@ def run(args: argparse.Namespace) -> int:
     from sango_tools.record import RecordError
 
     positive(args.rate, "--rate")
-    if not args.wait_s >= 0:
-        raise UsageError(f"--wait-s must be >= 0, got {args.wait_s}")
+    if not 0 <= args.wait_s <= MAX_WAIT_S:  # NaN and inf too
+        raise UsageError(f"--wait-s must be in 0..{MAX_WAIT_S:g}, got {args.wait_s}")
     domain = args.domain_id if args.domain_id is not None else domain_id_from_env()
     if not 0 <= domain <= 232:
         raise UsageError(f"--domain-id must be in 0..232, got {domain}")

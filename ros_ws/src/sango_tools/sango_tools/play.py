@@ -40,6 +40,12 @@ SETTLE_S = 2.0
 same this long before playing starts: it fills in as discovery goes on (a new participant
 can take over a second to see the others on a loaded machine)."""
 _UNKNOWN = object()
+MATCH_SETTLE_S = 1.0
+"""How long the player waits after both ends of every match are there, before the first
+message (see :meth:`BagPlayer.play`)."""
+SERVICE_GRACE_S = 3.0
+"""How long a subscribing node may take to show a ``~/matched`` service before the player
+takes it for a node without one."""
 CALL_S = 1.0
 """How long one ``~/matched`` call may take before it is asked again (a reply can be lost)."""
 ACK_WAIT_S = 2.0
@@ -152,6 +158,11 @@ class BagPlayer:
                     for t, cls in classes.items()
                 }
                 summary.matched = node.wait_matched(pubs, self.wait_s)
+                # Matched at both ends is not yet delivering: in this session's runs the
+                # first messages of new links were still lost in 2 of 3 runs (repaired only at
+                # the next heartbeat, seconds later, past the histories' depth), and none
+                # with this much time after the match.
+                time.sleep(MATCH_SETTLE_S)
                 summary.topics = dict.fromkeys(pubs, 0)
                 self._publish(reader, conns, classes, pubs, summary, progress)
                 node.wait_acked(pubs.values(), ACK_WAIT_S)
@@ -217,6 +228,7 @@ class _PlayerNode:
         self._executor: Any = None
         self._clients: dict[str, Any] = {}
         self._without: set[str] = set()  # ~/matched services not there
+        self._first_seen: dict[str, float] = {}  # ~/matched service -> when first looked for
 
     def __enter__(self) -> _PlayerNode:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -342,16 +354,20 @@ class _PlayerNode:
         if service in self._without:
             return None
         listed = any(name == service for name, _ in offered)
+        # A node's service can be seen well after its subscriptions on a loaded machine: one
+        # not listed is waited for SERVICE_GRACE_S from the node's first sighting, then the
+        # node is taken for one without it (not one of SANGO's).
+        first = self._first_seen.setdefault(service, time.monotonic())
+        if not listed:
+            if time.monotonic() - first >= SERVICE_GRACE_S:
+                self._without.add(service)
+                return None
+            return _UNKNOWN
         client = self._clients.get(service)
         if client is None:
             client = self._clients[service] = self.node.create_client(Trigger, service)
-        # A node's service can be seen after its subscriptions: one not listed yet is given
-        # a second (then taken for a node without it, not one of SANGO's).
         left = min(CALL_S, deadline - time.monotonic())
         if left <= 0 or not client.wait_for_service(timeout_sec=left):
-            if not listed:
-                self._without.add(service)
-                return None
             return _UNKNOWN  # listed but not ready yet: asked again next round
         future = client.call_async(Trigger.Request())
         rclpy.spin_until_future_complete(

@@ -58,6 +58,8 @@ NODE_ENDPOINTS = {
     names.POLICY_NODE: [(names.SCAN, "sub"), (names.CMD_MOVE, "pub")],
 }
 
+MATCH_SETTLE_S = 1.0
+"""How long :meth:`RosGraph.wait_matched` spins on after both ends of every match are there."""
 MATCHED_CALL_S = 2.0
 """How long one ``~/matched`` call in :meth:`RosGraph.wait_matched` may take before the wait
 asks again."""
@@ -543,12 +545,18 @@ class RosGraph:
             return True
 
         try:
-            return self._spin_until(matched, timeout_s, check_alive=True)
+            if not self._spin_until(matched, timeout_s, check_alive=True):
+                return False
         except RosGraphError:
             self.check_alive()  # a node that died is an error, a reply too late is not
             if time.monotonic() >= deadline:
                 return False
             raise
+        # Matched at both ends is not yet delivering: the first messages of a new link were
+        # still lost in 2 of 3 runs of a replay (repaired only at the next heartbeat, past
+        # the histories' depth), none with this much time after the match.
+        self._spin_until(lambda: False, MATCH_SETTLE_S, check_alive=True)
+        return True
 
     def node_connected(self, name: str) -> bool:
         return all(self.has_endpoint(name, t, k) for t, k in NODE_ENDPOINTS.get(name, []))

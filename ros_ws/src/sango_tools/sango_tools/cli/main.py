@@ -6,7 +6,9 @@ bug and propagates with its traceback (exit 1). Usage errors also exit 2 with on
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -143,6 +145,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The ``sango`` program (``argv``: the command line without the program, default
+    ``sys.argv[1:]``); returns the exit status."""
+    try:
+        return _main(argv)
+    finally:
+        if argv is None and threading.current_thread() is threading.main_thread():
+            # The command's work is done (a bag closed, a file written): a Ctrl-C from now on
+            # ends the process at once, not with a KeyboardInterrupt traceback from the
+            # interpreter's exit handlers.
+            signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         parser = build_parser()  # imports every command's module: seconds on a cold start
